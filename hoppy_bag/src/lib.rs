@@ -1,0 +1,2 @@
+//! rosbag2 (MCAP storage) writer and reader.
+#![warn(missing_docs)]
