@@ -1,0 +1,2 @@
+//! Turns HOPPY bags into per-hop tables, summaries, plots and animations.
+#![warn(missing_docs)]
