@@ -1,2 +1,7 @@
-//! Serial protocol to HOPPY's microcontroller and the ROS 2 hardware driver node.
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
+
+mod error;
+pub mod protocol;
+
+pub use error::DriverError;
