@@ -1,0 +1,205 @@
+//! Brushed DC motor behind a gearbox, voltage driven (inductance neglected), and the
+//! torque-speed polygons of the original simulator.
+
+use serde::{Deserialize, Serialize};
+
+/// `x` limited to `[lo, hi]`; NaN stays NaN and nothing panics (unlike `f64::clamp`).
+#[inline]
+fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
+    if x > hi {
+        hi
+    } else if x < lo {
+        lo
+    } else {
+        x
+    }
+}
+
+/// One half-plane `speed_coeff * w + torque_coeff * tau <= bound` of a torque-speed polygon
+/// (w: joint speed, rad/s; tau: joint torque, N m).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HalfPlane {
+    /// Coefficient of the joint speed, N m s / rad.
+    pub speed_coeff: f64,
+    /// Coefficient of the joint torque (dimensionless).
+    pub torque_coeff: f64,
+    /// Right-hand side, N m.
+    pub bound: f64,
+}
+
+/// A convex feasible set of (joint speed, joint torque) pairs, `A [w; tau] <= b`.
+///
+/// # Examples
+///
+/// ```
+/// use hoppy_description::motor::TorquePolygon;
+///
+/// // |tau| <= 4, |tau + 0.1 w| <= 3
+/// let p = TorquePolygon::symmetric(4.0, 0.1, 3.0);
+/// let (lo, hi) = p.torque_interval(10.0); // -4 <= tau <= 2
+/// assert!((lo + 4.0).abs() < 1e-12 && (hi - 2.0).abs() < 1e-12);
+/// assert_eq!(p.clamp_torque(3.5, 10.0), hi);
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TorquePolygon {
+    rows: Vec<HalfPlane>,
+}
+
+impl TorquePolygon {
+    /// A polygon from explicit rows.
+    pub fn from_rows(rows: Vec<HalfPlane>) -> Self {
+        Self { rows }
+    }
+
+    /// The spec's symmetric polygon `|tau| <= torque_bound`,
+    /// `|tau + back_emf_slope * w| <= back_emf_bound`, as four rows.
+    pub fn symmetric(torque_bound: f64, back_emf_slope: f64, back_emf_bound: f64) -> Self {
+        let row = |speed_coeff, torque_coeff, bound| HalfPlane {
+            speed_coeff,
+            torque_coeff,
+            bound,
+        };
+        Self::from_rows(vec![
+            row(0.0, 1.0, torque_bound),
+            row(0.0, -1.0, torque_bound),
+            row(back_emf_slope, 1.0, back_emf_bound),
+            row(-back_emf_slope, -1.0, back_emf_bound),
+        ])
+    }
+
+    /// The rows of `A [w; tau] <= b`.
+    pub fn rows(&self) -> &[HalfPlane] {
+        &self.rows
+    }
+
+    /// Whether `(speed, torque)` satisfies every row (up to `1e-12` N m).
+    pub fn contains(&self, speed: f64, torque: f64) -> bool {
+        self.rows
+            .iter()
+            .all(|r| r.speed_coeff * speed + r.torque_coeff * torque <= r.bound + 1e-12)
+    }
+
+    /// The interval `(lo, hi)` of torques allowed at joint speed `speed`.
+    ///
+    /// If no torque is feasible at that speed (beyond the polygon's speed range), the interval
+    /// collapses to the point midway between the crossing bounds, the torque that violates
+    /// the binding rows least. Rows without a torque term are ignored. NaN speed gives NaN.
+    pub fn torque_interval(&self, speed: f64) -> (f64, f64) {
+        let mut lo = f64::NEG_INFINITY;
+        let mut hi = f64::INFINITY;
+        for r in &self.rows {
+            if r.torque_coeff > 0.0 {
+                hi = hi.min((r.bound - r.speed_coeff * speed) / r.torque_coeff);
+            } else if r.torque_coeff < 0.0 {
+                lo = lo.max((r.bound - r.speed_coeff * speed) / r.torque_coeff);
+            }
+        }
+        if speed.is_nan() {
+            return (f64::NAN, f64::NAN);
+        }
+        if lo > hi {
+            let mid = 0.5 * (lo + hi);
+            (mid, mid)
+        } else {
+            (lo, hi)
+        }
+    }
+
+    /// `torque` clamped into [`TorquePolygon::torque_interval`] at `speed`.
+    pub fn clamp_torque(&self, torque: f64, speed: f64) -> f64 {
+        let (lo, hi) = self.torque_interval(speed);
+        clamp(torque, lo, hi)
+    }
+}
+
+/// A voltage-driven brushed DC motor and its gear train, seen from the joint.
+///
+/// Inductance is neglected: `i = (V - kv N w) / Rw`, `tau = kT N i`, with the voltage clamped
+/// to `+-max_voltage` and the current to `+-current_limit`. Note that [`Motor::torque`]
+/// already contains the back-EMF damping `B_emf w` ([`Motor::back_emf_damping`]); a simulator
+/// that applies `torque(V, w)` must not add `B_emf dq` again, one that applies a commanded
+/// joint torque `u` (the spec's model) adds it separately.
+///
+/// # Examples
+///
+/// ```
+/// use hoppy_description::{Actuator, HoppyParams};
+///
+/// let hip = HoppyParams::packaged()?.motor(Actuator::Hip);
+/// // The voltage map inverts the motor model when not saturated.
+/// let v = hip.volts_for_torque(1.0, 2.0, true);
+/// assert!((hip.torque(v, 2.0) - 1.0).abs() < 1e-12);
+/// // Voltage is clamped to the supply.
+/// assert_eq!(hip.volts_for_torque(100.0, 0.0, false), hip.max_voltage);
+/// # Ok::<(), hoppy_description::DescriptionError>(())
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Motor {
+    /// Gear ratio N, motor turns per joint turn.
+    pub gear_ratio: f64,
+    /// Torque constant kT, N m / A.
+    pub torque_constant: f64,
+    /// Back-EMF constant kv, V s / rad.
+    pub back_emf_constant: f64,
+    /// Winding resistance Rw, ohm.
+    pub winding_resistance: f64,
+    /// Largest voltage magnitude Vmax (the supply), V.
+    pub max_voltage: f64,
+    /// Largest current magnitude (the driver's limit), A.
+    pub current_limit: f64,
+    /// Rotor inertia at the motor shaft, kg m^2.
+    pub rotor_inertia: f64,
+    /// Feasible (joint speed, joint torque) polygon of the original simulator.
+    pub polygon: TorquePolygon,
+}
+
+impl Motor {
+    /// Winding current, A, for a commanded voltage (clamped to `+-max_voltage`) at joint speed
+    /// `joint_speed` (rad/s), clamped to `+-current_limit`.
+    pub fn current(&self, volts: f64, joint_speed: f64) -> f64 {
+        let v = clamp(volts, -self.max_voltage, self.max_voltage);
+        let back_emf = self.back_emf_constant * self.gear_ratio * joint_speed;
+        clamp(
+            (v - back_emf) / self.winding_resistance,
+            -self.current_limit,
+            self.current_limit,
+        )
+    }
+
+    /// Joint torque, N m, for a commanded voltage at joint speed `joint_speed` (rad/s),
+    /// `kT N i` with [`Motor::current`].
+    pub fn torque(&self, volts: f64, joint_speed: f64) -> f64 {
+        self.torque_constant * self.gear_ratio * self.current(volts, joint_speed)
+    }
+
+    /// Back-EMF damping at the joint, `kv kT N^2 / Rw`, N m s / rad.
+    pub fn back_emf_damping(&self) -> f64 {
+        self.back_emf_constant * self.torque_constant * self.gear_ratio * self.gear_ratio
+            / self.winding_resistance
+    }
+
+    /// Rotor inertia reflected to the joint, `I_rotor N^2`, kg m^2.
+    pub fn reflected_inertia(&self) -> f64 {
+        self.rotor_inertia * self.gear_ratio * self.gear_ratio
+    }
+
+    /// The hardware's voltage map: `V = Rw / (kT N) tau + kv N speed_hat` (the back-EMF term
+    /// only if `backemf_comp`), clamped to `+-max_voltage`.
+    pub fn volts_for_torque(&self, torque: f64, speed_hat: f64, backemf_comp: bool) -> f64 {
+        let mut v = self.winding_resistance / (self.torque_constant * self.gear_ratio) * torque;
+        if backemf_comp {
+            v += self.back_emf_constant * self.gear_ratio * speed_hat;
+        }
+        clamp(v, -self.max_voltage, self.max_voltage)
+    }
+
+    /// Torques allowed by the polygon at `joint_speed` (see [`TorquePolygon::torque_interval`]).
+    pub fn torque_interval(&self, joint_speed: f64) -> (f64, f64) {
+        self.polygon.torque_interval(joint_speed)
+    }
+
+    /// `torque` clamped to the polygon at `joint_speed`.
+    pub fn clamp_torque(&self, torque: f64, joint_speed: f64) -> f64 {
+        self.polygon.clamp_torque(torque, joint_speed)
+    }
+}
