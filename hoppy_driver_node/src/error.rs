@@ -85,4 +85,10 @@ pub enum DriverError {
         /// Why.
         reason: String,
     },
+    /// A request (enable, calibrate) was refused.
+    #[error("refused: {reason}")]
+    Refused {
+        /// Why.
+        reason: String,
+    },
 }
