@@ -287,6 +287,8 @@ pub fn chain_from_robot(robot: &urdf_rs::Robot) -> Result<ChainSpec, Description
                 });
             }
         }
+    }
+    for link in &robot.links {
         if let Some(children) = children_of.get(link.name.as_str()) {
             if children.len() > 1 {
                 return Err(DescriptionError::BranchingChain {

@@ -146,9 +146,10 @@ impl<'a, const N: usize> Kinematics<'a, N> {
         self.jacobian_of_world_point(body, &p)
     }
 
-    /// Jacobian of a world point `p` rigidly attached to `body`.
+    /// Linear Jacobian (3 x N) of a world point `p` rigidly attached to `body` (`None`: the
+    /// root, giving zeros).
     #[inline]
-    pub(crate) fn jacobian_of_world_point(
+    pub fn jacobian_of_world_point(
         &self,
         body: Option<usize>,
         p: &Vector3<f64>,
@@ -232,7 +233,7 @@ impl<const N: usize> Motion<'_, '_, N> {
 
     /// Velocity (m/s) and acceleration (m/s^2) of a world point `p` rigidly attached to `body`.
     #[inline]
-    pub(crate) fn world_point_motion(
+    pub fn world_point_motion(
         &self,
         body: Option<usize>,
         p: &Vector3<f64>,
