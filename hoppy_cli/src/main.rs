@@ -1,4 +1,42 @@
-fn main() {
-    eprintln!("not implemented yet");
-    std::process::exit(2);
+//! `hoppy`: the user's entry points. One file per subcommand; only `main` maps results to exit
+//! codes.
+
+mod output;
+mod sim;
+
+use clap::{Parser, Subcommand};
+
+/// HOPPY for ROS 2: simulate, run, record and analyse the HOPPY hopping robot.
+#[derive(Debug, Parser)]
+#[command(name = "hoppy", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Headless simulation (no ROS): prints the per-hop table.
+    Sim(sim::SimArgs),
+}
+
+fn main() -> std::process::ExitCode {
+    tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_default_env()
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+        )
+        .with_writer(std::io::stderr)
+        .init();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Sim(args) => sim::run(args),
+    };
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hoppy: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

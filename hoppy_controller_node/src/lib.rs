@@ -1,2 +1,30 @@
-//! HOPPY hopping controllers and the ROS 2 controller node.
+//! HOPPY hopping controllers, free of ROS: the original simulator's reference controller and
+//! the paper's hardware controller, plus the ROS 2 node adapter in the binary.
 #![warn(missing_docs)]
+
+pub mod bezier;
+pub mod hopping;
+pub mod reference;
+
+pub use hopping::{ControlPhase, ControllerInput, ControllerOutput, HoppingController, HoppingParams};
+pub use reference::{ReferenceController, ReferenceGains};
+
+/// Errors of the controllers.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ControlError {
+    /// A parameter is outside its limits.
+    #[error("invalid controller parameter `{name}`: {reason}")]
+    BadParameter {
+        /// Which parameter.
+        name: &'static str,
+        /// Why it was rejected.
+        reason: String,
+    },
+    /// An input sample was rejected.
+    #[error("rejected controller input: {reason}")]
+    BadInput {
+        /// Why.
+        reason: String,
+    },
+}

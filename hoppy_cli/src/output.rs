@@ -1,0 +1,161 @@
+//! Hop table and run summary in the user's chosen format.
+
+use std::io::Write;
+
+use anyhow::Result;
+use clap::ValueEnum;
+use hoppy_sim_node::{HopRecord, SimState, HOP_COLUMNS};
+use serde::Serialize;
+
+/// Output format.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// Aligned columns and a readable summary.
+    Table,
+    /// The hop table as CSV (header + one row per hop).
+    Csv,
+    /// One JSON object: `hops` and `summary`.
+    Json,
+}
+
+/// The short summary printed under the hop table.
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Completed hops (with liftoff).
+    pub hops_completed: usize,
+    /// Simulated time (s).
+    pub sim_time_s: f64,
+    /// Mean forward speed over the run: gantry angle travelled times boom radius over time (m/s).
+    pub mean_speed_mps: f64,
+    /// Mean stance duration over completed hops (s).
+    pub mean_stance_s: f64,
+    /// Mean apex hip height over hops 2.. (the first is the drop from the start) (m).
+    pub mean_apex_hip_height_m: f64,
+    /// Electrical energy drawn per completed hop (J).
+    pub electrical_energy_per_hop_j: f64,
+    /// Actuator mechanical work per completed hop (J).
+    pub actuator_work_per_hop_j: f64,
+    /// Final mechanical energy (J).
+    pub final_mechanical_energy_j: f64,
+    /// Wall-clock time (s).
+    pub wall_time_s: f64,
+    /// Simulated time over wall time.
+    pub real_time_factor: f64,
+}
+
+impl Summary {
+    /// Summarises a run.
+    pub fn from_run(
+        hops: &[HopRecord],
+        final_state: &SimState,
+        boom_radius: f64,
+        final_energy: f64,
+        wall_time_s: f64,
+    ) -> Self {
+        let done: Vec<&HopRecord> = hops.iter().filter(|h| h.liftoff_s.is_some()).collect();
+        let n = done.len().max(1) as f64;
+        let mean = |v: &mut dyn Iterator<Item = f64>| {
+            let (s, c) = v.fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
+            if c == 0 {
+                f64::NAN
+            } else {
+                s / c as f64
+            }
+        };
+        let e = final_state.energy();
+        let t = final_state.t.max(f64::MIN_POSITIVE);
+        Self {
+            hops_completed: done.len(),
+            sim_time_s: final_state.t,
+            mean_speed_mps: final_state.q()[0] * boom_radius / t,
+            mean_stance_s: mean(&mut done.iter().filter_map(|h| h.stance_s)),
+            mean_apex_hip_height_m: mean(&mut hops.iter().skip(1).map(|h| h.apex_hip_height_m)),
+            electrical_energy_per_hop_j: e.electrical / n,
+            actuator_work_per_hop_j: e.actuator_work / n,
+            final_mechanical_energy_j: final_energy,
+            wall_time_s,
+            real_time_factor: final_state.t / wall_time_s.max(1e-9),
+        }
+    }
+}
+
+/// Writes the hop table and summary.
+pub fn write_hops(
+    out: &mut dyn Write,
+    format: Format,
+    hops: &[HopRecord],
+    summary: &Summary,
+) -> Result<()> {
+    match format {
+        Format::Csv => {
+            writeln!(out, "{}", HOP_COLUMNS.join(","))?;
+            for h in hops {
+                writeln!(out, "{}", h.csv_fields().join(","))?;
+            }
+        }
+        Format::Json => {
+            #[derive(Serialize)]
+            struct Doc<'a> {
+                columns: [&'static str; 8],
+                hops: &'a [HopRecord],
+                summary: &'a Summary,
+            }
+            serde_json::to_writer_pretty(
+                &mut *out,
+                &Doc {
+                    columns: HOP_COLUMNS,
+                    hops,
+                    summary,
+                },
+            )?;
+            writeln!(out)?;
+        }
+        Format::Table => {
+            let widths = [4, 12, 12, 10, 18, 18, 20, 13];
+            let header: Vec<String> = HOP_COLUMNS
+                .iter()
+                .zip(widths)
+                .map(|(c, w)| format!("{c:>w$}"))
+                .collect();
+            writeln!(out, "{}", header.join(" "))?;
+            for h in hops {
+                let opt = |v: Option<f64>, p: usize| match v {
+                    Some(x) => format!("{x:.p$}"),
+                    None => "-".into(),
+                };
+                let cells = [
+                    h.hop.to_string(),
+                    format!("{:.4}", h.touchdown_s),
+                    opt(h.liftoff_s, 4),
+                    opt(h.stance_s, 4),
+                    format!("{:.4}", h.apex_hip_height_m),
+                    opt(h.liftoff_speed_mps, 3),
+                    format!("{:.3}", h.touchdown_speed_mps),
+                    format!("{:.1}", h.peak_grf_z_n),
+                ];
+                let row: Vec<String> = cells
+                    .iter()
+                    .zip(widths)
+                    .map(|(c, w)| format!("{c:>w$}"))
+                    .collect();
+                writeln!(out, "{}", row.join(" "))?;
+            }
+            let s = summary;
+            writeln!(out)?;
+            writeln!(
+                out,
+                "{} hops in {:.3} s simulated ({:.3} s wall, {:.0}x real time)",
+                s.hops_completed, s.sim_time_s, s.wall_time_s, s.real_time_factor
+            )?;
+            writeln!(out, "mean speed          {:8.3} m/s", s.mean_speed_mps)?;
+            writeln!(out, "mean stance time    {:8.3} s", s.mean_stance_s)?;
+            writeln!(out, "mean apex hip height{:8.3} m", s.mean_apex_hip_height_m)?;
+            writeln!(
+                out,
+                "energy per hop      {:8.3} J electrical, {:.3} J actuator work",
+                s.electrical_energy_per_hop_j, s.actuator_work_per_hop_j
+            )?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,505 @@
+//! The hybrid engine: integrates flight and stance, localises touchdown and liftoff on the dense
+//! output, applies the impact map, kicks and constraint projection.
+//!
+//! The engine owns only the model, its settings, the scenario and the integrator's step-size
+//! hint; the state is passed in and out explicitly (rapier's `step` style), so a run can be saved,
+//! restored and replayed bit-exactly.
+
+use std::sync::Arc;
+
+use hoppy_description::HoppyModel;
+use nalgebra::{Vector2, Vector3, Vector4};
+use serde::{Deserialize, Serialize};
+
+use crate::integrator::{first_falling_crossing, DenseStep, Dopri5};
+use crate::params::SimParams;
+use crate::plant::{Command, Evaluation, Plant};
+use crate::scenario::Scenario;
+use crate::state::{Phase, SimState, StateVector, STATE_LEN};
+use crate::SimError;
+
+/// A hybrid event.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum Event {
+    /// The toe reached the ground; `dq1_after` is the gantry rate just after the impact map.
+    Touchdown {
+        /// Time (s).
+        t: f64,
+        /// Hop number (1-based) this touchdown starts the stance of.
+        hop: u32,
+        /// Toe position (m).
+        pf: [f64; 3],
+        /// Gantry rate before the impact (rad/s).
+        dq1_before: f64,
+        /// Gantry rate after the impact (rad/s).
+        dq1_after: f64,
+        /// Impulse of the impact in the contact frame, (y, z) (N s).
+        impulse: [f64; 2],
+        /// Kinetic energy lost (J).
+        energy_loss: f64,
+    },
+    /// The normal force fell below the liftoff threshold.
+    Liftoff {
+        /// Time (s).
+        t: f64,
+        /// Hop number (1-based) this liftoff completes.
+        hop: u32,
+        /// Gantry rate (rad/s).
+        dq1: f64,
+    },
+    /// An impulsive kick was applied.
+    Kick {
+        /// Time (s).
+        t: f64,
+        /// Impulse (N s).
+        impulse: [f64; 3],
+    },
+}
+
+impl Event {
+    /// When it happened (s).
+    pub fn time(&self) -> f64 {
+        match self {
+            Event::Touchdown { t, .. } | Event::Liftoff { t, .. } | Event::Kick { t, .. } => *t,
+        }
+    }
+}
+
+/// What an observer sees of each accepted piece of trajectory.
+pub struct StepView<'s> {
+    /// The accepted step and its dense output, possibly cut at an event: only `[t0, t_stop]` is
+    /// part of the trajectory.
+    pub step: &'s DenseStep<STATE_LEN>,
+    /// End of the valid part of the step.
+    pub t_stop: f64,
+    /// Phase during the step.
+    pub phase: Phase,
+    /// Evaluates the dynamics (command, actuators, contact force) at a time inside the step.
+    pub eval: &'s mut dyn FnMut(f64) -> (StateVector, Evaluation),
+}
+
+/// Receives the trajectory as it is integrated.
+pub trait Observer {
+    /// Called for each accepted piece of trajectory, in time order.
+    fn on_step(&mut self, view: &mut StepView<'_>);
+    /// Called after each hybrid event is applied, with the new state.
+    fn on_event(&mut self, event: &Event, state: &SimState);
+}
+
+/// An observer that ignores everything.
+impl Observer for () {
+    fn on_step(&mut self, _: &mut StepView<'_>) {}
+    fn on_event(&mut self, _: &Event, _: &SimState) {}
+}
+
+/// Two observers in sequence.
+impl<A: Observer + ?Sized, B: Observer + ?Sized> Observer for (&mut A, &mut B) {
+    fn on_step(&mut self, view: &mut StepView<'_>) {
+        self.0.on_step(view);
+        self.1.on_step(view);
+    }
+    fn on_event(&mut self, event: &Event, state: &SimState) {
+        self.0.on_event(event, state);
+        self.1.on_event(event, state);
+    }
+}
+
+/// Why [`Engine::advance`] returned.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Reached the requested time.
+    Time,
+    /// Completed the requested number of hops.
+    Hops,
+}
+
+/// The simulator.
+#[derive(Debug, Clone)]
+pub struct Engine {
+    model: Arc<HoppyModel>,
+    params: SimParams,
+    scenario: Scenario,
+    integrator: Dopri5,
+    breakpoints: Vec<f64>,
+}
+
+impl Engine {
+    /// A new engine; validates the settings and the scenario.
+    pub fn new(
+        model: Arc<HoppyModel>,
+        params: SimParams,
+        scenario: Scenario,
+    ) -> Result<Self, SimError> {
+        params.validate()?;
+        scenario.validate()?;
+        let integrator = Dopri5::new(params.tolerances, params.max_step);
+        let breakpoints = scenario.breakpoints();
+        Ok(Self {
+            model,
+            params,
+            scenario,
+            integrator,
+            breakpoints,
+        })
+    }
+
+    /// The model.
+    pub fn model(&self) -> &HoppyModel {
+        &self.model
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &SimParams {
+        &self.params
+    }
+
+    /// The scenario.
+    pub fn scenario(&self) -> &Scenario {
+        &self.scenario
+    }
+
+    /// Integrator work so far.
+    pub fn stats(&self) -> crate::integrator::Stats {
+        self.integrator.stats
+    }
+
+    /// The dynamics of this engine.
+    pub fn plant(&self) -> Plant<'_> {
+        Plant::new(&self.model, &self.params)
+    }
+
+    /// The start state of the scenario.
+    pub fn initial_state(&self) -> SimState {
+        SimState::new(self.scenario.q0, self.scenario.dq0)
+    }
+
+    /// Mechanical energy (kinetic with rotors, plus gravity potential) of a state (J).
+    pub fn mechanical_energy(&self, state: &SimState) -> f64 {
+        self.plant().mechanical_energy(&state.q(), &state.dq())
+    }
+
+    /// Height of the toe above the terrain (m).
+    pub fn toe_clearance(&self, q: &Vector4<f64>) -> f64 {
+        let p = self.model.toe_position(q);
+        p.z - self.model.params().contact.ground_height - self.scenario.terrain.height_at(p.x, p.y)
+    }
+
+    /// Constraint error of a stance state: the toe's offset from its foothold along the two
+    /// constrained directions (m). Zero in flight.
+    pub fn constraint_error(&self, state: &SimState) -> Vector2<f64> {
+        match state.phase.foothold() {
+            Some(pf) => constraint_residual(&self.model, &state.q(), &pf),
+            None => Vector2::zeros(),
+        }
+    }
+
+    /// Integrates from `state` to time `t_end` (or until the stop condition of the scenario
+    /// when `stop_at_hops` is true), evaluating `law` for the command at every evaluation of the
+    /// dynamics. A held command is `|_, _, _| cmd`.
+    pub fn advance<L, O>(
+        &mut self,
+        state: &mut SimState,
+        t_end: f64,
+        stop_at_hops: bool,
+        law: &mut L,
+        observer: &mut O,
+    ) -> Result<StopReason, SimError>
+    where
+        L: FnMut(f64, &StateVector, &Phase) -> Command,
+        O: Observer + ?Sized,
+    {
+        if !t_end.is_finite() {
+            return Err(SimError::BadParameter {
+                name: "t_end",
+                reason: format!("must be finite, got {t_end}"),
+            });
+        }
+        let hops_target = if stop_at_hops {
+            self.scenario.stop.hops
+        } else {
+            None
+        };
+        let mut events_here = 0usize;
+        let mut last_event_t = f64::NEG_INFINITY;
+        let mut just_lifted = false;
+        while state.t < t_end {
+            if let Some(h) = hops_target {
+                if state.liftoffs >= h {
+                    return Ok(StopReason::Hops);
+                }
+            }
+            // Impulsive kicks due now.
+            self.apply_impulses(state, observer);
+            let t_stop = self.next_breakpoint(state.t).min(t_end);
+            let model = &*self.model;
+            let plant = Plant::new(model, &self.params);
+            let terrain = &self.scenario.terrain;
+            let scenario = &self.scenario;
+            let phase = state.phase;
+            let mut rhs = |t: f64, y: &StateVector| -> StateVector {
+                let cmd = law(t, y, &phase);
+                let ext = Vector3::from(scenario.kick_force(t));
+                plant.evaluate(y, &phase, &cmd, &ext).dy
+            };
+            let dy0 = rhs(state.t, &state.y);
+            self.integrator.h_next = state.h_next;
+            let step = self
+                .integrator
+                .step(&mut rhs, state.t, &state.y, &dy0, t_stop)
+                .map_err(|e| SimError::Integration {
+                    t: state.t,
+                    source: e,
+                })?;
+            // Event function of the current phase, on the dense output.
+            let threshold = model.params().contact.liftoff_force;
+            let ground = model.params().contact.ground_height;
+            let mut g = |t: f64| -> f64 {
+                let y = step.eval(t);
+                match phase {
+                    Phase::Flight => {
+                        let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
+                        let p = model.toe_position(&q);
+                        p.z - ground - terrain.height_at(p.x, p.y)
+                    }
+                    Phase::Stance { .. } => {
+                        let cmd = law(t, &y, &phase);
+                        let ext = Vector3::from(scenario.kick_force(t));
+                        plant
+                            .liftoff_normal_force(&y, &phase, &cmd, &ext)
+                            .unwrap_or(f64::NAN)
+                            - threshold
+                    }
+                }
+            };
+            let mut g0 = g(step.t0);
+            if just_lifted && phase == Phase::Flight {
+                // The toe leaves the ground at height zero: only a further descent is a
+                // touchdown (an immediate one if it goes straight back down).
+                g0 = g0.max(f64::MIN_POSITIVE);
+            }
+            let crossing = first_falling_crossing(
+                &mut g,
+                step.t0,
+                step.t1,
+                g0,
+                self.params.event_samples,
+                self.params.event_time_tol,
+            );
+            state.h_next = self.integrator.h_next;
+            let t_valid = crossing.unwrap_or(step.t1);
+            {
+                let mut eval = |t: f64| {
+                    let y = step.eval(t);
+                    let cmd = law(t, &y, &phase);
+                    let ext = Vector3::from(scenario.kick_force(t));
+                    (y, plant.evaluate(&y, &phase, &cmd, &ext))
+                };
+                let mut view = StepView {
+                    step: &step,
+                    t_stop: t_valid,
+                    phase,
+                    eval: &mut eval,
+                };
+                observer.on_step(&mut view);
+            }
+            just_lifted = false;
+            match crossing {
+                None => {
+                    state.t = step.t1;
+                    state.y = step.y1;
+                    if self.params.project_constraint {
+                        if let Some(pf) = phase.foothold() {
+                            project_onto_constraint(&plant, &mut state.y, &pf);
+                        }
+                    }
+                }
+                Some(te) => {
+                    state.t = te;
+                    state.y = step.eval(te);
+                    // The step was cut: its size says nothing about the next natural step.
+                    if te == last_event_t {
+                        events_here += 1;
+                    } else {
+                        events_here = 1;
+                        last_event_t = te;
+                    }
+                    if events_here > self.params.max_events_per_instant {
+                        return Err(SimError::Chattering {
+                            t: te,
+                            events: events_here,
+                        });
+                    }
+                    match phase {
+                        Phase::Flight => {
+                            let lifts_at_once = self.touchdown(state, law, observer);
+                            if lifts_at_once {
+                                self.liftoff(state, observer);
+                                just_lifted = true;
+                            }
+                        }
+                        Phase::Stance { .. } => {
+                            self.liftoff(state, observer);
+                            just_lifted = true;
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(h) = hops_target {
+            if state.liftoffs >= h {
+                return Ok(StopReason::Hops);
+            }
+        }
+        Ok(StopReason::Time)
+    }
+
+    /// Advances one control period of length `dt` holding `cmd` (zero-order hold), with events
+    /// localised inside the period.
+    pub fn step_period<O: Observer + ?Sized>(
+        &mut self,
+        state: &mut SimState,
+        cmd: Command,
+        dt: f64,
+        observer: &mut O,
+    ) -> Result<(), SimError> {
+        if !cmd.is_finite() {
+            return Err(SimError::BadCommand { t: state.t });
+        }
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(SimError::BadParameter {
+                name: "dt",
+                reason: format!("control period must be positive, got {dt}"),
+            });
+        }
+        let t_end = state.t + dt;
+        self.advance(state, t_end, false, &mut |_, _, _| cmd, observer)?;
+        // Land exactly on the period boundary despite rounding in the sum.
+        state.t = t_end;
+        Ok(())
+    }
+
+    fn next_breakpoint(&self, t: f64) -> f64 {
+        self.breakpoints
+            .iter()
+            .copied()
+            .find(|&b| b > t)
+            .unwrap_or(f64::INFINITY)
+    }
+
+    fn apply_impulses<O: Observer + ?Sized>(&mut self, state: &mut SimState, observer: &mut O) {
+        let due: Vec<[f64; 3]> = self
+            .scenario
+            .kicks
+            .iter()
+            .filter(|k| k.duration == 0.0 && k.t == state.t)
+            .map(|k| k.force)
+            .collect();
+        for impulse in due {
+            let plant = self.plant();
+            let q = state.q();
+            let dq = state.dq();
+            let e0 = plant.mechanical_energy(&q, &dq);
+            let jh = self.model.hip_jacobian(&q);
+            let gen = jh.transpose() * Vector3::from(impulse);
+            let dv = plant.impulse_response(&q, &gen, &state.phase);
+            let dq1 = dq + dv;
+            state.y.fixed_rows_mut::<4>(4).copy_from(&dq1);
+            state.y[13] += plant.mechanical_energy(&q, &dq1) - e0;
+            let ev = Event::Kick {
+                t: state.t,
+                impulse,
+            };
+            observer.on_event(&ev, state);
+        }
+    }
+
+    /// Applies touchdown at the current state; returns true when the stance would start with a
+    /// normal force already below the liftoff threshold (the leg leaves at once).
+    fn touchdown<L, O>(&mut self, state: &mut SimState, law: &mut L, observer: &mut O) -> bool
+    where
+        L: FnMut(f64, &StateVector, &Phase) -> Command,
+        O: Observer + ?Sized,
+    {
+        let plant = Plant::new(&self.model, &self.params);
+        let q = state.q();
+        let dq = state.dq();
+        let pf = self.model.toe_position(&q);
+        let e0 = plant.mechanical_energy(&q, &dq);
+        let (dq_plus, impulse) = plant.impact(&q, &dq, &pf);
+        state.y.fixed_rows_mut::<4>(4).copy_from(&dq_plus);
+        let loss = e0 - plant.mechanical_energy(&q, &dq_plus);
+        state.impact_loss += loss;
+        state.touchdowns += 1;
+        state.phase = Phase::Stance {
+            pf: pf.into(),
+            t_touchdown: state.t,
+        };
+        let ev = Event::Touchdown {
+            t: state.t,
+            hop: state.touchdowns,
+            pf: pf.into(),
+            dq1_before: dq[0],
+            dq1_after: dq_plus[0],
+            impulse: impulse.into(),
+            energy_loss: loss,
+        };
+        observer.on_event(&ev, state);
+        let cmd = law(state.t, &state.y, &state.phase);
+        let ext = Vector3::from(self.scenario.kick_force(state.t));
+        let fz = plant
+            .liftoff_normal_force(&state.y, &state.phase, &cmd, &ext)
+            .unwrap_or(f64::NAN);
+        fz.is_finite() && fz <= self.model.params().contact.liftoff_force
+    }
+
+    fn liftoff<O: Observer + ?Sized>(&mut self, state: &mut SimState, observer: &mut O) {
+        state.liftoffs += 1;
+        state.phase = Phase::Flight;
+        let ev = Event::Liftoff {
+            t: state.t,
+            hop: state.liftoffs,
+            dq1: state.y[4],
+        };
+        observer.on_event(&ev, state);
+    }
+}
+
+/// The toe's offset from the foothold along the contact frame's y and z (spec section 4).
+pub fn constraint_residual(
+    model: &HoppyModel,
+    q: &Vector4<f64>,
+    pf: &Vector3<f64>,
+) -> Vector2<f64> {
+    let d = model.toe_position(q) - pf;
+    let (ey, ez) = contact_axes(pf);
+    Vector2::new(ey.dot(&d), ez.dot(&d))
+}
+
+/// The constrained directions of the contact frame at foothold `pf`: `y = z x x` with `x` radial
+/// and `z` vertical.
+fn contact_axes(pf: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let ez = Vector3::z();
+    let radial = Vector3::new(pf.x, pf.y, 0.0);
+    let ex = radial.try_normalize(1e-12).unwrap_or_else(Vector3::x);
+    (ez.cross(&ex), ez)
+}
+
+/// Projects a stance state onto the position and velocity constraints in the inertia metric
+/// (the smallest kinetic-energy change), removing integration drift.
+fn project_onto_constraint(plant: &Plant<'_>, y: &mut StateVector, pf: &Vector3<f64>) {
+    let mut q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
+    for _ in 0..3 {
+        let phi = constraint_residual(plant.model, &q, pf);
+        if phi.amax() < 1e-14 {
+            break;
+        }
+        q += plant.constraint_correction(&q, pf, &phi);
+    }
+    let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
+    let jc = plant.model.contact_jacobian(&q, pf);
+    let dq = dq + plant.constraint_correction(&q, pf, &(jc * dq));
+    y.fixed_rows_mut::<4>(0).copy_from(&q);
+    y.fixed_rows_mut::<4>(4).copy_from(&dq);
+}

@@ -1,0 +1,75 @@
+//! A whole headless run: the scenario from its start state to its stop condition, with the
+//! hop table and the events.
+
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{Engine, Event, Observer, StepView, StopReason};
+use crate::hop_table::{HopObserver, HopRecord, HopTracker};
+use crate::integrator::Stats;
+use crate::plant::Command;
+use crate::state::{Phase, SimState, StateVector};
+use crate::SimError;
+
+/// Result of a headless run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunResult {
+    /// The hop table.
+    pub hops: Vec<HopRecord>,
+    /// Every hybrid event, in order.
+    pub events: Vec<Event>,
+    /// The final state.
+    pub final_state: SimState,
+    /// Why the run ended.
+    pub stop: StopReason,
+    /// Integrator work.
+    pub stats: Stats,
+}
+
+struct Recorder<'m, 'o> {
+    hops: HopObserver<'m>,
+    events: Vec<Event>,
+    extra: &'o mut dyn Observer,
+}
+
+impl Observer for Recorder<'_, '_> {
+    fn on_step(&mut self, view: &mut StepView<'_>) {
+        self.hops.on_step(view);
+        self.extra.on_step(view);
+    }
+    fn on_event(&mut self, event: &Event, state: &SimState) {
+        self.events.push(*event);
+        self.hops.on_event(event, state);
+        self.extra.on_event(event, state);
+    }
+}
+
+/// Runs the engine's scenario with a control law evaluated at every evaluation of the dynamics
+/// (as the original simulator does), until its stop condition; `extra` sees the trajectory too.
+pub fn run_scenario<L>(
+    engine: &mut Engine,
+    law: &mut L,
+    extra: &mut dyn Observer,
+) -> Result<RunResult, SimError>
+where
+    L: FnMut(f64, &StateVector, &Phase) -> Command,
+{
+    let mut state = engine.initial_state();
+    let model = engine.model().clone();
+    let mut rec = Recorder {
+        hops: HopObserver {
+            model: &model,
+            tracker: HopTracker::new(&model, &state),
+        },
+        events: Vec::new(),
+        extra,
+    };
+    let t_end = engine.scenario().stop.end_time();
+    let stop = engine.advance(&mut state, t_end, true, law, &mut rec)?;
+    Ok(RunResult {
+        hops: rec.hops.tracker.table(),
+        events: rec.events,
+        final_state: state,
+        stop,
+        stats: engine.stats(),
+    })
+}

@@ -1,0 +1,147 @@
+//! The original simulator's 15-hop reference scenario: physics checks that would catch a wrong
+//! sign, frame or unit.
+
+mod common;
+
+use hoppy_sim_node::integrator::Tolerances;
+use hoppy_sim_node::{
+    Engine, Event, FidelityMode, Observer, Phase, Scenario, SimParams, SimState, StepView,
+    StopReason,
+};
+
+/// Checks, at every accepted stance step, that the toe stays on its foothold.
+struct ConstraintProbe {
+    engine: Engine,
+    worst: f64,
+    steps: usize,
+}
+
+impl Observer for ConstraintProbe {
+    fn on_step(&mut self, view: &mut StepView<'_>) {
+        if let Phase::Stance { .. } = view.phase {
+            let (y, _) = (view.eval)(view.t_stop);
+            let mut s = SimState::new([0.0; 4], [0.0; 4]);
+            s.y = y;
+            s.phase = view.phase;
+            // The dense output before projection: drift inside one step only.
+            let e = self.engine.constraint_error(&s).amax();
+            self.worst = self.worst.max(e);
+            self.steps += 1;
+        }
+    }
+    fn on_event(&mut self, _: &Event, _: &SimState) {}
+}
+
+#[test]
+fn fifteen_hops_complete_with_a_periodic_gait() {
+    let r = common::run_reference(SimParams::default(), Scenario::default(), &mut ());
+    assert_eq!(r.stop, StopReason::Hops);
+    assert_eq!(r.hops.len(), 15);
+    for h in &r.hops {
+        let st = h.stance_s.expect("every hop lifts off");
+        assert!(st > 0.05 && st < 0.6, "stance {st} s of hop {}", h.hop);
+        assert!(h.peak_grf_z_n > 10.0, "peak force {} of hop {}", h.peak_grf_z_n, h.hop);
+    }
+    // After the transient, consecutive hops look alike (periodic gait).
+    let tail = &r.hops[8..];
+    for w in tail.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        let ds = (a.stance_s.unwrap_or(0.0) - b.stance_s.unwrap_or(0.0)).abs();
+        assert!(ds < 0.02, "stance varies by {ds} s between hops {} and {}", a.hop, b.hop);
+        let da = (a.apex_hip_height_m - b.apex_hip_height_m).abs();
+        assert!(da < 0.01, "apex varies by {da} m between hops {} and {}", a.hop, b.hop);
+    }
+    // The gait moves forward: the boom turns one way, steadily.
+    let speeds: Vec<f64> = tail.iter().filter_map(|h| h.liftoff_speed_mps).collect();
+    assert!(speeds.iter().all(|v| v.abs() > 0.05), "speeds {speeds:?}");
+    assert!(speeds.iter().all(|v| v.signum() == speeds[0].signum()));
+}
+
+#[test]
+fn energy_balance_holds_over_the_whole_run() {
+    let m = common::model();
+    let engine = Engine::new(m, SimParams::default(), Scenario::default()).expect("engine");
+    let start = engine.initial_state();
+    let e0 = engine.mechanical_energy(&start);
+    let r = common::run_reference(SimParams::default(), Scenario::default(), &mut ());
+    let e1 = engine.mechanical_energy(&r.final_state);
+    let flows = r.final_state.energy();
+    let predicted = flows.net_mechanical();
+    let err = (e1 - e0) - predicted;
+    // The motors and spring do joules of work over 15 hops; the books must balance to
+    // integration accuracy.
+    assert!(flows.actuator_work.abs() > 1.0, "{flows:?}");
+    assert!(flows.impact_loss > 0.1, "{flows:?}");
+    assert!(err.abs() < 1e-5, "energy balance off by {err} J: {flows:?}");
+}
+
+#[test]
+fn stance_constraint_error_stays_below_a_nanometre() {
+    let m = common::model();
+    let engine = Engine::new(m, SimParams::default(), Scenario::default()).expect("engine");
+    let mut probe = ConstraintProbe {
+        engine,
+        worst: 0.0,
+        steps: 0,
+    };
+    let r = common::run_reference(SimParams::default(), Scenario::default(), &mut probe);
+    assert!(probe.steps > 100);
+    assert!(probe.worst < 1e-9, "constraint error {} m", probe.worst);
+    let final_err = probe.engine.constraint_error(&r.final_state).amax();
+    assert!(final_err < 1e-9);
+}
+
+#[test]
+fn touchdown_times_converge_as_the_tolerance_tightens() {
+    let run = |rtol: f64| {
+        let p = SimParams {
+            tolerances: Tolerances {
+                rtol,
+                atol: rtol * 1e-2,
+            },
+            ..SimParams::default()
+        };
+        let mut s = Scenario::default();
+        s.stop.hops = Some(5);
+        common::run_reference(p, s, &mut ()).hops
+    };
+    let loose = run(1e-6);
+    let mid = run(1e-8);
+    let tight = run(1e-11);
+    let diff = |a: &[hoppy_sim_node::HopRecord], b: &[hoppy_sim_node::HopRecord]| {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x.touchdown_s - y.touchdown_s).abs())
+            .fold(0.0, f64::max)
+    };
+    let d_loose = diff(&loose, &tight);
+    let d_mid = diff(&mid, &tight);
+    assert!(d_mid < d_loose || d_loose < 1e-9, "{d_mid} vs {d_loose}");
+    assert!(d_mid < 1e-5, "rtol 1e-8 touchdowns differ by {d_mid} s from rtol 1e-11");
+}
+
+#[test]
+fn touchdown_is_localised_on_the_ground() {
+    let m = common::model();
+    let engine = Engine::new(m, SimParams::default(), Scenario::default()).expect("engine");
+    let r = common::run_reference(SimParams::default(), Scenario::default(), &mut ());
+    for e in &r.events {
+        if let Event::Touchdown { pf, t, .. } = e {
+            assert!(pf[2].abs() < 1e-9, "toe at {} m at touchdown t = {t}", pf[2]);
+        }
+    }
+    let _ = engine;
+}
+
+#[test]
+fn physical_mode_hops_too() {
+    let p = SimParams {
+        mode: FidelityMode::Physical,
+        ..SimParams::default()
+    };
+    let mut s = Scenario::default();
+    s.stop.hops = Some(6);
+    let r = common::run_reference(p, s, &mut ());
+    assert_eq!(r.hops.len(), 6);
+    assert!(r.hops.iter().all(|h| h.liftoff_s.is_some()));
+}
