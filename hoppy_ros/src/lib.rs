@@ -1,2 +1,29 @@
-//! ROS 2 plumbing shared by every HOPPY node: --ros-args, parameters, clock, QoS, environment.
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
+
+pub mod args;
+pub mod clock;
+pub mod env;
+pub mod error;
+pub mod logging;
+pub mod names;
+pub mod node;
+pub mod param_value;
+pub mod params;
+pub mod params_file;
+pub mod qos;
+pub mod shutdown;
+mod spin;
+pub mod validate;
+pub mod wire;
+
+pub use clock::{Clock, ClockKind};
+pub use error::{Result, RosError};
+pub use node::{Node, NodeBuilder, Publisher, Subscription};
+pub use param_value::{ParamKind, ParamType, ParamValue};
+pub use params::{Param, ParamDecl, ParamStore};
+pub use shutdown::Shutdown;
+
+/// Re-exported so node crates need not depend on them directly.
+pub use hoppy_msgs as msgs;
+pub use ros2_client::{MessageInfo, QosProfile};

@@ -1,0 +1,230 @@
+//! The ROS 2 Jazzy environment: `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE`,
+//! `ROS_STATIC_PEERS` and the deprecated `ROS_LOCALHOST_ONLY`. ros2-client reads none of them;
+//! [`RosEnv::from_env`] does, and [`RosEnv::participant_builder`] applies them to RustDDS.
+//!
+//! | variable | values | effect here |
+//! |---|---|---|
+//! | `ROS_DOMAIN_ID` | 0..=232 (default 0) | DDS domain (ports) |
+//! | `ROS_AUTOMATIC_DISCOVERY_RANGE` | `SUBNET` (default), `LOCALHOST`, `OFF`, `SYSTEM_DEFAULT` | `LOCALHOST`: the participant uses and advertises only 127.0.0.1 (`with_only_networks`); `OFF`: no interface and no localhost discovery, so the participant finds nobody; `SUBNET`/`SYSTEM_DEFAULT`: every interface |
+//! | `ROS_STATIC_PEERS` | `host;host;…` | validated and logged; RustDDS 0.15 has no API to add unicast discovery peers, so they are not contacted (see README) |
+//! | `ROS_LOCALHOST_ONLY` | `1` | deprecated alias for `LOCALHOST` when the range is unset |
+//!
+//! ```
+//! use hoppy_ros::env::{DiscoveryRange, RosEnv};
+//! let env = RosEnv::from_lookup(|k| match k {
+//!     "ROS_DOMAIN_ID" => Some("7".into()),
+//!     "ROS_AUTOMATIC_DISCOVERY_RANGE" => Some("localhost".into()),
+//!     _ => None,
+//! })?;
+//! assert_eq!((env.domain_id, env.range), (7, DiscoveryRange::Localhost));
+//! # Ok::<(), hoppy_ros::RosError>(())
+//! ```
+
+use std::net::{IpAddr, Ipv4Addr};
+
+use crate::{Result, RosError};
+
+/// The highest domain id that maps to valid UDP ports with the default port mapping
+/// (rmw limits Linux to 101 for up to 120 participants; ROS documents 0..=232 as the range).
+pub const MAX_DOMAIN_ID: u16 = 232;
+
+/// `ROS_AUTOMATIC_DISCOVERY_RANGE`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DiscoveryRange {
+    /// Every interface (the default).
+    Subnet,
+    /// Loopback only.
+    Localhost,
+    /// No automatic discovery.
+    Off,
+}
+
+/// The ROS environment of a process.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct RosEnv {
+    /// `ROS_DOMAIN_ID`.
+    pub domain_id: u16,
+    /// Discovery range.
+    pub range: DiscoveryRange,
+    /// `ROS_STATIC_PEERS`, as given.
+    pub static_peers: Vec<String>,
+}
+
+fn bad(name: &str, value: &str, reason: impl Into<String>) -> RosError {
+    RosError::BadEnvironment {
+        name: name.to_string(),
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+impl RosEnv {
+    /// Reads the process environment.
+    pub fn from_env() -> Result<RosEnv> {
+        Self::from_lookup(|k| std::env::var(k).ok())
+    }
+
+    /// Reads variables through `lookup` (for tests). Empty values count as unset.
+    pub fn from_lookup(lookup: impl Fn(&str) -> Option<String>) -> Result<RosEnv> {
+        let get = |k: &str| {
+            lookup(k)
+                .map(|v| v.trim().to_string())
+                .filter(|v| !v.is_empty())
+        };
+        let domain_id = match get("ROS_DOMAIN_ID") {
+            None => 0,
+            Some(v) => {
+                let id: u16 = v
+                    .parse()
+                    .map_err(|_| bad("ROS_DOMAIN_ID", &v, "not an integer"))?;
+                if id > MAX_DOMAIN_ID {
+                    return Err(bad(
+                        "ROS_DOMAIN_ID",
+                        &v,
+                        format!("must be in 0..={MAX_DOMAIN_ID}"),
+                    ));
+                }
+                id
+            }
+        };
+        let range = match get("ROS_AUTOMATIC_DISCOVERY_RANGE") {
+            Some(v) => match v.to_ascii_uppercase().as_str() {
+                "SUBNET" | "SYSTEM_DEFAULT" => DiscoveryRange::Subnet,
+                "LOCALHOST" => DiscoveryRange::Localhost,
+                "OFF" => DiscoveryRange::Off,
+                _ => {
+                    return Err(bad(
+                        "ROS_AUTOMATIC_DISCOVERY_RANGE",
+                        &v,
+                        "expected SUBNET, LOCALHOST, OFF or SYSTEM_DEFAULT",
+                    ))
+                }
+            },
+            None => match get("ROS_LOCALHOST_ONLY").as_deref() {
+                Some("1") => DiscoveryRange::Localhost,
+                Some("0") | None => DiscoveryRange::Subnet,
+                Some(other) => return Err(bad("ROS_LOCALHOST_ONLY", other, "expected 0 or 1")),
+            },
+        };
+        let static_peers: Vec<String> = get("ROS_STATIC_PEERS")
+            .map(|v| {
+                v.split(';')
+                    .map(str::trim)
+                    .filter(|p| !p.is_empty())
+                    .map(str::to_string)
+                    .collect()
+            })
+            .unwrap_or_default();
+        for peer in &static_peers {
+            let host_ok = peer.parse::<IpAddr>().is_ok()
+                || peer
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '.' || c == '-');
+            if !host_ok {
+                return Err(bad(
+                    "ROS_STATIC_PEERS",
+                    peer,
+                    "not an IP address or host name",
+                ));
+            }
+        }
+        Ok(RosEnv {
+            domain_id,
+            range,
+            static_peers,
+        })
+    }
+
+    /// The interface addresses the participant may use: `None` for all.
+    pub fn only_networks(&self) -> Option<Vec<IpAddr>> {
+        match self.range {
+            DiscoveryRange::Subnet => None,
+            DiscoveryRange::Localhost => Some(vec![IpAddr::V4(Ipv4Addr::LOCALHOST)]),
+            DiscoveryRange::Off => Some(Vec::new()),
+        }
+    }
+
+    /// Whether RustDDS's same-host discovery (SPDP to the localhost ports) stays on.
+    pub fn same_host_discovery(&self) -> bool {
+        self.range != DiscoveryRange::Off
+    }
+
+    /// A RustDDS participant builder configured for this environment.
+    pub fn participant_builder(&self) -> rustdds::DomainParticipantBuilder {
+        let mut b = rustdds::DomainParticipantBuilder::new(self.domain_id)
+            .same_host_loopback(self.same_host_discovery());
+        if let Some(nets) = self.only_networks() {
+            b = b.with_only_networks(nets);
+        }
+        b
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn env(pairs: &[(&str, &str)]) -> Result<RosEnv> {
+        let pairs: Vec<(String, String)> = pairs
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+        RosEnv::from_lookup(move |k| pairs.iter().find(|(n, _)| n == k).map(|(_, v)| v.clone()))
+    }
+
+    #[test]
+    fn defaults() {
+        let e = env(&[]).unwrap();
+        assert_eq!((e.domain_id, e.range), (0, DiscoveryRange::Subnet));
+        assert_eq!(e.only_networks(), None);
+        assert!(e.static_peers.is_empty());
+    }
+
+    #[test]
+    fn domain_id_is_validated() {
+        assert_eq!(env(&[("ROS_DOMAIN_ID", "232")]).unwrap().domain_id, 232);
+        assert!(env(&[("ROS_DOMAIN_ID", "233")]).is_err());
+        assert!(env(&[("ROS_DOMAIN_ID", "-1")]).is_err());
+        assert!(env(&[("ROS_DOMAIN_ID", "seven")]).is_err());
+        assert_eq!(env(&[("ROS_DOMAIN_ID", "")]).unwrap().domain_id, 0);
+    }
+
+    #[test]
+    fn ranges_and_the_deprecated_alias() {
+        let r = |p: &[(&str, &str)]| env(p).map(|e| e.range);
+        assert_eq!(
+            r(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")]).unwrap(),
+            DiscoveryRange::Off
+        );
+        assert_eq!(
+            r(&[("ROS_LOCALHOST_ONLY", "1")]).unwrap(),
+            DiscoveryRange::Localhost
+        );
+        // The range wins over the alias, as in Jazzy.
+        assert_eq!(
+            r(&[
+                ("ROS_LOCALHOST_ONLY", "1"),
+                ("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+            ])
+            .unwrap(),
+            DiscoveryRange::Subnet
+        );
+        assert!(r(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LAN")]).is_err());
+        assert!(r(&[("ROS_LOCALHOST_ONLY", "yes")]).is_err());
+        let off = env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF")]).unwrap();
+        assert_eq!(off.only_networks(), Some(vec![]));
+        assert!(!off.same_host_discovery());
+        let lo = env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]).unwrap();
+        assert_eq!(
+            lo.only_networks(),
+            Some(vec![IpAddr::V4(Ipv4Addr::LOCALHOST)])
+        );
+    }
+
+    #[test]
+    fn static_peers() {
+        let e = env(&[("ROS_STATIC_PEERS", "192.168.0.1; host-b;;::1")]).unwrap();
+        assert_eq!(e.static_peers, ["192.168.0.1", "host-b", "::1"]);
+        assert!(env(&[("ROS_STATIC_PEERS", "bad peer!")]).is_err());
+    }
+}

@@ -1,0 +1,99 @@
+//! The one error type of this crate.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in the node plumbing.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RosError {
+    /// A `--ros-args` flag we do not support (or do not know).
+    #[error("unsupported ROS argument `{flag}`: {reason}")]
+    UnsupportedArgument {
+        /// The flag as given.
+        flag: String,
+        /// Why it is not supported / what is supported.
+        reason: String,
+    },
+    /// A `--ros-args` flag whose value is malformed or missing.
+    #[error("malformed ROS argument `{flag} {value}`: {reason}")]
+    MalformedArgument {
+        /// The flag.
+        flag: String,
+        /// Its value (empty when missing).
+        value: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A parameters file could not be read or parsed.
+    #[error("parameters file {path}: {reason}")]
+    ParamsFile {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        reason: String,
+    },
+    /// An environment variable has a value we cannot use.
+    #[error("environment variable {name}={value:?}: {reason}")]
+    BadEnvironment {
+        /// Variable name.
+        name: String,
+        /// Its value.
+        value: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A node, topic or namespace name that ROS 2 does not allow.
+    #[error("invalid name `{name}`: {reason}")]
+    InvalidName {
+        /// The name.
+        name: String,
+        /// Why it is invalid.
+        reason: String,
+    },
+    /// A parameter operation failed (unknown, wrong type, out of range, read-only, rejected).
+    #[error("parameter `{name}`: {reason}")]
+    Parameter {
+        /// Parameter name.
+        name: String,
+        /// Why.
+        reason: String,
+    },
+    /// The DDS layer failed to create an entity.
+    #[error("DDS: cannot create {what}: {reason}")]
+    Dds {
+        /// What was being created.
+        what: String,
+        /// The DDS error.
+        reason: String,
+    },
+    /// Publishing a sample failed.
+    #[error("publish on {topic}: {reason}")]
+    Publish {
+        /// Topic name.
+        topic: String,
+        /// The DDS error.
+        reason: String,
+    },
+    /// Taking a sample failed.
+    #[error("take on {topic}: {reason}")]
+    Take {
+        /// Topic name.
+        topic: String,
+        /// The DDS error.
+        reason: String,
+    },
+    /// Message definitions (type hash etc.).
+    #[error(transparent)]
+    Msg(#[from] hoppy_msgs::MsgError),
+    /// An operating-system call failed (signals, threads, poll).
+    #[error("{what}: {source}")]
+    Io {
+        /// What was attempted.
+        what: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+}
+
+/// `Result` with [`RosError`].
+pub type Result<T, E = RosError> = std::result::Result<T, E>;

@@ -1,0 +1,655 @@
+//! [`NodeBuilder`] and [`Node`]: a ROS 2 node built from the command line and the
+//! environment, with typed publishers and subscriptions, parameters served to `ros2 param`,
+//! the ROS clock, `/rosout` logging and clean shutdown.
+
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use hoppy_msgs::rcl_interfaces::{self as rcl, ParameterEvent};
+use hoppy_msgs::rosgraph_msgs::Clock as ClockMsg;
+use hoppy_msgs::{RosMessage, RosService};
+use ros2_client::{MessageInfo, Name, NodeName, NodeOptions, QosProfile, ServiceMapping};
+
+use crate::args::{ParamSource, RosArgs};
+use crate::clock::Clock;
+use crate::env::RosEnv;
+use crate::names::NodeNames;
+use crate::param_value::{ParamKind, ParamValue};
+use crate::params::{Overrides, Param, ParamDecl, ParamStore};
+use crate::params_file::ParamsFile;
+use crate::shutdown::Shutdown;
+use crate::wire::{message_type_name, Wire};
+use crate::{qos, Result, RosError};
+
+/// The environment variable that selects the service mapping (`cyclone`, the default, as
+/// rmw_cyclonedds uses; or `enhanced`, as rmw_fastrtps uses).
+pub const SERVICE_MAPPING_ENV: &str = "HOPPY_SERVICE_MAPPING";
+
+fn dds_err(what: impl Into<String>, e: impl std::fmt::Debug) -> RosError {
+    RosError::Dds {
+        what: what.into(),
+        reason: format!("{e:?}"),
+    }
+}
+
+/// Builds a [`Node`].
+#[derive(Debug, Clone)]
+pub struct NodeBuilder {
+    name: String,
+    namespace: String,
+    args: RosArgs,
+    env: Option<RosEnv>,
+    logging: bool,
+    signals: bool,
+    mock_clock: Option<Clock>,
+}
+
+impl NodeBuilder {
+    /// Parses `args` (as `std::env::args()` gives them) for `--ros-args`; `name` is the
+    /// node's default name (`-r __node:=…` renames it).
+    ///
+    /// ```
+    /// let b = hoppy_ros::NodeBuilder::from_args(["prog", "--ros-args", "-r", "__node:=x", "--", "--fast"], "sim")?;
+    /// assert_eq!(b.user_args(), ["prog", "--fast"]);
+    /// # Ok::<(), hoppy_ros::RosError>(())
+    /// ```
+    pub fn from_args<I, S>(args: I, name: &str) -> Result<NodeBuilder>
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        Ok(NodeBuilder {
+            name: name.to_string(),
+            namespace: "/".into(),
+            args: RosArgs::parse(args)?,
+            env: None,
+            logging: true,
+            signals: true,
+            mock_clock: None,
+        })
+    }
+
+    /// A node without command-line arguments.
+    pub fn new(name: &str) -> NodeBuilder {
+        NodeBuilder {
+            name: name.to_string(),
+            namespace: "/".into(),
+            args: RosArgs::default(),
+            env: None,
+            logging: true,
+            signals: true,
+            mock_clock: None,
+        }
+    }
+
+    /// The arguments that were not ROS arguments (program name first), for clap.
+    pub fn user_args(&self) -> &[String] {
+        &self.args.user_args
+    }
+
+    /// The parsed ROS arguments.
+    pub fn ros_args(&self) -> &RosArgs {
+        &self.args
+    }
+
+    /// Default namespace (before `__ns` remaps); `/` if not called.
+    pub fn namespace(mut self, ns: &str) -> Self {
+        self.namespace = ns.to_string();
+        self
+    }
+
+    /// Uses this environment instead of the process one.
+    pub fn env(mut self, env: RosEnv) -> Self {
+        self.env = Some(env);
+        self
+    }
+
+    /// Whether to install the process-wide `tracing` subscriber (stdout + `/rosout`);
+    /// default true. The first node of a process that asks wins.
+    pub fn logging(mut self, on: bool) -> Self {
+        self.logging = on;
+        self
+    }
+
+    /// Whether SIGINT/SIGTERM request shutdown of this node; default true.
+    pub fn handle_signals(mut self, on: bool) -> Self {
+        self.signals = on;
+        self
+    }
+
+    /// Uses a mock clock instead of the ROS clock (tests).
+    pub fn mock_clock(mut self, clock: Clock) -> Self {
+        self.mock_clock = Some(clock);
+        self
+    }
+
+    fn overrides(&self, names: &NodeNames) -> Result<Overrides> {
+        let fqn = names.fully_qualified();
+        let mut out = HashMap::new();
+        for source in &self.args.params {
+            match source {
+                ParamSource::File(path) => {
+                    for (k, v) in ParamsFile::load(path)?.for_node(&fqn) {
+                        out.insert(k, v);
+                    }
+                }
+                ParamSource::Override(o) => {
+                    if o.node
+                        .as_deref()
+                        .is_none_or(|n| n == names.base() || n == self.name)
+                    {
+                        out.insert(o.name.clone(), o.value.clone());
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    /// Creates the DDS participant and the node, declares `use_sim_time`, starts the
+    /// background thread that serves the parameter services and `/clock`.
+    pub fn build(self) -> Result<Node> {
+        let env = match &self.env {
+            Some(e) => e.clone(),
+            None => RosEnv::from_env()?,
+        };
+        let names = NodeNames::new(&self.name, &self.namespace, &self.args.remaps)?;
+        let overrides = self.overrides(&names)?;
+        let shutdown = if self.signals {
+            Shutdown::install_signal_handlers()?
+        } else {
+            Shutdown::new()
+        };
+        if self.logging {
+            crate::logging::init(&self.args, names.base());
+        }
+        if !env.static_peers.is_empty() {
+            tracing::warn!(
+                peers = ?env.static_peers,
+                "ROS_STATIC_PEERS is not supported by RustDDS 0.15: these peers are not contacted"
+            );
+        }
+        let mapping = match std::env::var(SERVICE_MAPPING_ENV).ok().as_deref() {
+            None | Some("") | Some("cyclone") => ServiceMapping::Cyclone,
+            Some("enhanced") => ServiceMapping::Enhanced,
+            Some(other) => {
+                return Err(RosError::BadEnvironment {
+                    name: SERVICE_MAPPING_ENV.into(),
+                    value: other.into(),
+                    reason: "expected cyclone or enhanced".into(),
+                })
+            }
+        };
+
+        let participant = env
+            .participant_builder()
+            .build()
+            .map_err(|e| dds_err("domain participant", e))?;
+        let context = ros2_client::Context::from_domain_participant(participant)
+            .map_err(|e| dds_err("context", e))?;
+        let node_name =
+            NodeName::new(names.namespace(), names.base()).map_err(|e| dds_err("node name", e))?;
+        let options = NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false);
+        let ros_node = context
+            .new_node(node_name, options)
+            .map_err(|e| dds_err("node", e))?;
+
+        let clock = self.mock_clock.clone().unwrap_or_else(|| Clock::ros(false));
+        let sim = matches!(overrides.get("use_sim_time"), Some(ParamValue::Bool(true)));
+        let stamp_clock = clock.clone();
+        let params = ParamStore::with_stamp(
+            &names.fully_qualified(),
+            overrides,
+            Box::new(move || stamp_clock.now()),
+        );
+        // Switching use_sim_time on live needs the /clock subscription, made only at start-up.
+        let use_sim_time = params.declare(
+            ParamDecl::new("use_sim_time", false)
+                .description("use /clock (rosgraph_msgs/Clock) instead of the wall clock")
+                .validate(move |on| {
+                    if *on && !sim {
+                        Err("use_sim_time can only be enabled at start-up \
+                             (--ros-args -p use_sim_time:=true)"
+                            .into())
+                    } else {
+                        Ok(())
+                    }
+                }),
+        )?;
+        clock.set_use_sim_time(sim);
+
+        let mut node = Node {
+            names,
+            env,
+            args: self.args,
+            ros_node,
+            context,
+            params,
+            clock,
+            shutdown,
+            spin: None,
+            use_sim_time,
+        };
+        let spin = node.start_spin(mapping, sim)?;
+        node.spin = Some(spin);
+        if let Some(publisher) = node.rosout_publisher()? {
+            crate::logging::attach_rosout(node.names.base(), publisher);
+        }
+        tracing::info!(
+            node = %node.fully_qualified_name(),
+            domain = node.env.domain_id,
+            range = ?node.env.range,
+            use_sim_time = sim,
+            "node started"
+        );
+        Ok(node)
+    }
+}
+
+/// A publisher of `T` on one topic.
+pub struct Publisher<T: RosMessage> {
+    inner: ros2_client::Publisher<T>,
+    topic: String,
+    sent: AtomicU64,
+    failed: AtomicU64,
+}
+
+impl<T: RosMessage> Publisher<T> {
+    /// Publishes `msg`. Errors (e.g. a full reliable send window) are counted and returned.
+    pub fn publish(&self, msg: T) -> Result<()> {
+        match self.inner.publish(msg) {
+            Ok(()) => {
+                self.sent.fetch_add(1, Ordering::Relaxed);
+                Ok(())
+            }
+            Err(e) => {
+                self.failed.fetch_add(1, Ordering::Relaxed);
+                Err(RosError::Publish {
+                    topic: self.topic.clone(),
+                    reason: format!("{e:?}"),
+                })
+            }
+        }
+    }
+
+    /// The resolved topic name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+
+    /// Samples published successfully.
+    pub fn sent(&self) -> u64 {
+        self.sent.load(Ordering::Relaxed)
+    }
+
+    /// Publish calls that failed.
+    pub fn failed(&self) -> u64 {
+        self.failed.load(Ordering::Relaxed)
+    }
+}
+
+/// A subscription to `T` on one topic, with its own wait.
+pub struct Subscription<T: RosMessage> {
+    inner: ros2_client::Subscription<T>,
+    topic: String,
+    poll: Mutex<mio::Poll>,
+    received: AtomicU64,
+    errors: AtomicU64,
+}
+
+const SUB_TOKEN: mio::Token = mio::Token(0);
+
+impl<T: RosMessage> Subscription<T> {
+    /// Takes the next sample, if one is waiting (never blocks).
+    pub fn take(&self) -> Result<Option<T>> {
+        Ok(self.take_with_info()?.map(|(m, _)| m))
+    }
+
+    /// Takes the next sample with its DDS metadata (source timestamp, writer).
+    pub fn take_with_info(&self) -> Result<Option<(T, MessageInfo)>> {
+        match self.inner.take() {
+            Ok(Some(x)) => {
+                self.received.fetch_add(1, Ordering::Relaxed);
+                Ok(Some(x))
+            }
+            Ok(None) => Ok(None),
+            Err(e) => {
+                self.errors.fetch_add(1, Ordering::Relaxed);
+                Err(RosError::Take {
+                    topic: self.topic.clone(),
+                    reason: format!("{e:?}"),
+                })
+            }
+        }
+    }
+
+    /// Takes every waiting sample and returns the newest (older ones are dropped).
+    pub fn take_latest(&self) -> Result<Option<T>> {
+        let mut last = None;
+        while let Some(m) = self.take()? {
+            last = Some(m);
+        }
+        Ok(last)
+    }
+
+    /// Waits up to `timeout` for a sample (blocking on the DDS reader's event, no polling
+    /// loop). Returns `Ok(None)` on timeout.
+    pub fn wait(&self, timeout: Duration) -> Result<Option<T>> {
+        Ok(self.wait_with_info(timeout)?.map(|(m, _)| m))
+    }
+
+    /// [`Self::wait`] with metadata.
+    pub fn wait_with_info(&self, timeout: Duration) -> Result<Option<(T, MessageInfo)>> {
+        let deadline = std::time::Instant::now() + timeout;
+        let mut events = mio::Events::with_capacity(4);
+        loop {
+            if let Some(x) = self.take_with_info()? {
+                return Ok(Some(x));
+            }
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            if left.is_zero() {
+                return Ok(None);
+            }
+            let mut poll = self.poll.lock().unwrap_or_else(|e| e.into_inner());
+            match poll.poll(&mut events, Some(left)) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => {
+                    return Err(RosError::Io {
+                        what: format!("waiting on {}", self.topic),
+                        source: e,
+                    })
+                }
+            }
+        }
+    }
+
+    /// The resolved topic name.
+    pub fn topic(&self) -> &str {
+        &self.topic
+    }
+
+    /// Samples taken.
+    pub fn received(&self) -> u64 {
+        self.received.load(Ordering::Relaxed)
+    }
+
+    /// Samples that could not be decoded.
+    pub fn errors(&self) -> u64 {
+        self.errors.load(Ordering::Relaxed)
+    }
+}
+
+struct SpinThread {
+    stop: Arc<AtomicBool>,
+    waker: Arc<mio::Waker>,
+    handle: Option<JoinHandle<()>>,
+}
+
+/// A running ROS 2 node.
+pub struct Node {
+    names: NodeNames,
+    env: RosEnv,
+    args: RosArgs,
+    ros_node: ros2_client::Node,
+    #[allow(dead_code)] // keeps the participant alive
+    context: ros2_client::Context,
+    params: Arc<ParamStore>,
+    clock: Clock,
+    shutdown: Shutdown,
+    spin: Option<SpinThread>,
+    use_sim_time: Param<bool>,
+}
+
+impl std::fmt::Debug for Node {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Node")
+            .field("name", &self.fully_qualified_name())
+            .field("domain_id", &self.env.domain_id)
+            .finish()
+    }
+}
+
+impl Node {
+    /// Final base name.
+    pub fn name(&self) -> &str {
+        self.names.base()
+    }
+
+    /// Final namespace.
+    pub fn namespace(&self) -> &str {
+        self.names.namespace()
+    }
+
+    /// `/ns/name`.
+    pub fn fully_qualified_name(&self) -> String {
+        self.names.fully_qualified()
+    }
+
+    /// Name resolution and remapping for this node.
+    pub fn names(&self) -> &NodeNames {
+        &self.names
+    }
+
+    /// Arguments outside `--ros-args` (program name first), for clap.
+    pub fn user_args(&self) -> &[String] {
+        &self.args.user_args
+    }
+
+    /// The ROS environment in use.
+    pub fn env(&self) -> &RosEnv {
+        &self.env
+    }
+
+    /// The node's clock (wall or `/clock`, as `use_sim_time` says).
+    pub fn clock(&self) -> Clock {
+        self.clock.clone()
+    }
+
+    /// The shutdown flag (SIGINT/SIGTERM set it unless disabled in the builder).
+    pub fn shutdown(&self) -> Shutdown {
+        self.shutdown.clone()
+    }
+
+    /// Whether shutdown was requested.
+    pub fn shutdown_requested(&self) -> bool {
+        self.shutdown.is_requested()
+    }
+
+    /// The parameter store.
+    pub fn params(&self) -> &Arc<ParamStore> {
+        &self.params
+    }
+
+    /// The `use_sim_time` parameter.
+    pub fn use_sim_time(&self) -> &Param<bool> {
+        &self.use_sim_time
+    }
+
+    /// Declares a parameter (start-up values from `-p` / `--params-file` apply); it is then
+    /// visible to `ros2 param` and announced on `/parameter_events`.
+    pub fn declare_param<T: ParamKind>(&self, decl: ParamDecl<T>) -> Result<Param<T>> {
+        let p = self.params.declare(decl)?;
+        self.wake_spin();
+        Ok(p)
+    }
+
+    /// Sets parameters from code, with the same checks as a remote set.
+    pub fn set_params(&self, values: &[(String, ParamValue)]) -> Vec<rcl::SetParametersResult> {
+        let r = self.params.set(values);
+        self.wake_spin();
+        r
+    }
+
+    fn wake_spin(&self) {
+        if let Some(s) = &self.spin {
+            let _ = s.waker.wake();
+        }
+    }
+
+    fn topic_name(&self, topic: &str) -> Result<Name> {
+        let resolved = self.names.resolve_topic(topic)?;
+        Name::parse(&resolved).map_err(|e| RosError::InvalidName {
+            name: resolved,
+            reason: format!("{e:?}"),
+        })
+    }
+
+    /// A publisher of `T` on `topic` (resolved and remapped like rcl does).
+    pub fn publisher<T: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<Publisher<T>> {
+        let name = self.topic_name(topic)?;
+        let dds_topic = self
+            .ros_node
+            .create_topic(&name, message_type_name::<T>(), &qos)
+            .map_err(|e| dds_err(format!("topic {name}"), e))?;
+        let inner = self
+            .ros_node
+            .create_publisher::<T>(&dds_topic, Some(qos))
+            .map_err(|e| dds_err(format!("publisher on {name}"), e))?;
+        Ok(Publisher {
+            inner,
+            topic: name.to_string(),
+            sent: AtomicU64::new(0),
+            failed: AtomicU64::new(0),
+        })
+    }
+
+    /// A subscription to `T` on `topic`.
+    pub fn subscription<T: RosMessage>(
+        &mut self,
+        topic: &str,
+        qos: QosProfile,
+    ) -> Result<Subscription<T>> {
+        let name = self.topic_name(topic)?;
+        let dds_topic = self
+            .ros_node
+            .create_topic(&name, message_type_name::<T>(), &qos)
+            .map_err(|e| dds_err(format!("topic {name}"), e))?;
+        let mut inner = self
+            .ros_node
+            .create_subscription::<T>(&dds_topic, Some(qos))
+            .map_err(|e| dds_err(format!("subscription on {name}"), e))?;
+        let io = |e| RosError::Io {
+            what: format!("registering the subscription on {name}"),
+            source: e,
+        };
+        let poll = mio::Poll::new().map_err(io)?;
+        poll.registry()
+            .register(&mut inner, SUB_TOKEN, mio::Interest::READABLE)
+            .map_err(io)?;
+        Ok(Subscription {
+            inner,
+            topic: name.to_string(),
+            poll: Mutex::new(poll),
+            received: AtomicU64::new(0),
+            errors: AtomicU64::new(0),
+        })
+    }
+
+    fn rosout_publisher(&mut self) -> Result<Option<Publisher<rcl::Log>>> {
+        if self.args.rosout_logs == Some(false) {
+            return Ok(None);
+        }
+        self.publisher::<rcl::Log>("/rosout", qos::ROSOUT).map(Some)
+    }
+
+    fn server<S: RosService>(
+        &mut self,
+        mapping: ServiceMapping,
+        service: &str,
+    ) -> Result<crate::spin::Srv<S>>
+    where
+        S::Request: Clone,
+    {
+        let fq = self.fully_qualified_name();
+        let name = Name::new(&fq, service).map_err(|e| dds_err(service, e))?;
+        let type_name = ros2_client::ServiceTypeName::new(
+            S::TYPE_NAME.split('/').next().unwrap_or_default(),
+            S::TYPE_NAME.rsplit('/').next().unwrap_or_default(),
+        );
+        self.ros_node
+            .create_server::<Wire<S::Request>, Wire<S::Response>>(
+                mapping,
+                &name,
+                &type_name,
+                qos::SERVICES,
+                qos::SERVICES,
+            )
+            .map_err(|e| dds_err(format!("service {fq}/{service}"), e))
+    }
+
+    fn start_spin(&mut self, mapping: ServiceMapping, sim: bool) -> Result<SpinThread> {
+        use crate::spin::{ParamServers, Spin};
+        let servers = ParamServers {
+            list: self.server::<rcl::ListParameters>(mapping, "list_parameters")?,
+            get: self.server::<rcl::GetParameters>(mapping, "get_parameters")?,
+            set: self.server::<rcl::SetParameters>(mapping, "set_parameters")?,
+            set_atomically: self
+                .server::<rcl::SetParametersAtomically>(mapping, "set_parameters_atomically")?,
+            describe: self.server::<rcl::DescribeParameters>(mapping, "describe_parameters")?,
+            types: self.server::<rcl::GetParameterTypes>(mapping, "get_parameter_types")?,
+        };
+        let events =
+            self.publisher::<ParameterEvent>("/parameter_events", qos::PARAMETER_EVENTS)?;
+        let clock_sub = if sim {
+            let name = self.topic_name("/clock")?;
+            let topic = self
+                .ros_node
+                .create_topic(&name, message_type_name::<ClockMsg>(), &qos::CLOCK)
+                .map_err(|e| dds_err("topic /clock", e))?;
+            Some(
+                self.ros_node
+                    .create_subscription::<ClockMsg>(&topic, Some(qos::CLOCK))
+                    .map_err(|e| dds_err("subscription on /clock", e))?,
+            )
+        } else {
+            None
+        };
+        let stop = Arc::new(AtomicBool::new(false));
+        let spin = Spin::new(
+            servers,
+            events,
+            clock_sub,
+            Arc::clone(&self.params),
+            self.clock.clone(),
+            self.use_sim_time.clone(),
+            Arc::clone(&stop),
+        )?;
+        let waker = spin.waker();
+        self.shutdown.add_waker(Arc::clone(&waker));
+        let handle = std::thread::Builder::new()
+            .name(format!("{}-spin", self.names.base()))
+            .spawn(move || spin.run())
+            .map_err(|e| RosError::Io {
+                what: "starting the node's service thread".into(),
+                source: e,
+            })?;
+        Ok(SpinThread {
+            stop,
+            waker,
+            handle: Some(handle),
+        })
+    }
+}
+
+impl Drop for Node {
+    fn drop(&mut self) {
+        if let Some(mut s) = self.spin.take() {
+            s.stop.store(true, Ordering::Release);
+            let _ = s.waker.wake();
+            if let Some(h) = s.handle.take() {
+                let _ = h.join();
+            }
+        }
+        crate::logging::detach_rosout();
+    }
+}
