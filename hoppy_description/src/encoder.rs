@@ -40,7 +40,9 @@ impl Encoder {
 
     /// Joint angle, rad, of a fractional count value (e.g. an interpolated reading).
     pub fn to_radians_f64(&self, counts: f64) -> f64 {
-        f64::from(self.direction) * (counts - self.zero_offset_counts as f64) * self.radians_per_count()
+        f64::from(self.direction)
+            * (counts - self.zero_offset_counts as f64)
+            * self.radians_per_count()
     }
 
     /// The raw count reading nearest to joint angle `radians` (saturating at the `i64` range;
@@ -48,5 +50,38 @@ impl Encoder {
     pub fn to_counts(&self, radians: f64) -> i64 {
         let rel = f64::from(self.direction) * radians / self.radians_per_count();
         (rel.round() as i64).saturating_add(self.zero_offset_counts)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{Actuator, HoppyParams};
+    use std::f64::consts::TAU;
+
+    #[test]
+    fn packaged_resolutions() {
+        let p = HoppyParams::packaged().unwrap();
+        assert!((p.encoder(Actuator::Hip).counts_per_joint_rev - 753.2).abs() < 1e-9);
+        assert!((p.encoder(Actuator::Knee).counts_per_joint_rev - 806.4).abs() < 1e-9);
+    }
+
+    #[test]
+    fn counts_radians_round_trip_with_offset_and_direction() {
+        let enc = Encoder {
+            counts_per_joint_rev: 806.4,
+            zero_offset_counts: -1234,
+            direction: -1,
+        };
+        assert_eq!(enc.to_radians(-1234), 0.0);
+        // one joint revolution backwards in counts is +2 pi with direction -1
+        assert!((enc.to_radians_f64(-1234.0 - 806.4) - TAU).abs() < 1e-12);
+        for c in [-100_000i64, -1235, -1234, 0, 7, 99_999] {
+            assert_eq!(enc.to_counts(enc.to_radians(c)), c);
+        }
+        // rounding to the nearest count
+        let q = enc.to_radians(10) - 0.4 * enc.radians_per_count();
+        assert_eq!(enc.to_counts(q), 10);
+        assert_eq!(enc.to_counts(f64::NAN), enc.zero_offset_counts);
     }
 }

@@ -152,3 +152,98 @@ impl FilteredDerivative {
         (mag, phase)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Steady-state gain and phase of the filter for a sine at `omega`, measured by running it
+    /// and projecting the last whole periods onto sin/cos.
+    fn measured_response(f: &mut FilteredDerivative, omega: f64) -> (f64, f64) {
+        let t = f.sample_period();
+        let n_settle = (20.0 / f.cutoff() / t) as usize; // 20 time constants
+        let period = (std::f64::consts::TAU / omega / t).round() as usize;
+        let n_meas = period * 10;
+        let omega = std::f64::consts::TAU / (period as f64 * t); // exact whole periods
+        let (mut s, mut c) = (0.0, 0.0);
+        for k in 0..n_settle + n_meas {
+            let tk = k as f64 * t;
+            let y = f.update((omega * tk).sin());
+            if k >= n_settle {
+                s += y * (omega * tk).sin();
+                c += y * (omega * tk).cos();
+            }
+        }
+        let (a, b) = (2.0 * s / n_meas as f64, 2.0 * c / n_meas as f64);
+        (a.hypot(b), b.atan2(a))
+    }
+
+    #[test]
+    fn frequency_response_matches_the_transfer_function_and_the_continuous_filter() {
+        let lambda = 10.0;
+        for disc in [Discretization::Tustin, Discretization::BackwardEuler] {
+            for omega in [2.0, 10.0, 50.0, 200.0] {
+                let mut f = FilteredDerivative::new(lambda, 0.001, disc).unwrap();
+                let (gain, phase) = measured_response(&mut f, omega);
+                let (ref_gain, ref_phase) = f.frequency_response(omega);
+                // simulation agrees with the discrete transfer function
+                assert!(
+                    (gain - ref_gain).abs() < 1e-3 * ref_gain,
+                    "{disc:?} {omega}"
+                );
+                assert!((phase - ref_phase).abs() < 2e-3, "{disc:?} {omega}");
+                // the discrete filter approximates lambda s / (s + lambda) well below Nyquist
+                let cont_gain = lambda * omega / omega.hypot(lambda);
+                let cont_phase = lambda.atan2(omega);
+                let (g, p) = f.frequency_response(omega);
+                // Tustin: relative error from frequency warping, (omega T)^2 / 12 at most;
+                // backward Euler: an extra half-sample lag, omega T / 2 rad.
+                let (gain_tol, phase_tol) = match disc {
+                    Discretization::Tustin => (1e-3 * cont_gain, 5e-3 * cont_phase),
+                    Discretization::BackwardEuler => (0.15 * cont_gain, 0.6 * omega * 0.001),
+                };
+                assert!(
+                    (g - cont_gain).abs() < gain_tol,
+                    "{disc:?} {omega}: {g} {cont_gain}"
+                );
+                assert!(
+                    (p - cont_phase).abs() < phase_tol,
+                    "{disc:?} {omega}: {p} {cont_phase}"
+                );
+            }
+        }
+        // Tustin is the closer one in phase at the cutoff.
+        let tu = FilteredDerivative::new(lambda, 0.001, Discretization::Tustin).unwrap();
+        let be = FilteredDerivative::new(lambda, 0.001, Discretization::BackwardEuler).unwrap();
+        let want = lambda.atan2(lambda);
+        assert!(
+            (tu.frequency_response(lambda).1 - want).abs()
+                < (be.frequency_response(lambda).1 - want).abs()
+        );
+    }
+
+    #[test]
+    fn first_sample_initialises_and_constants_give_zero() {
+        let mut f = FilteredDerivative::new(10.0, 0.001, Discretization::Tustin).unwrap();
+        assert_eq!(f.update(1.5), 0.0);
+        for _ in 0..100 {
+            assert_eq!(f.update(1.5), 0.0);
+        }
+        f.reset_to(0.0, 3.0);
+        assert_eq!(f.value(), 3.0);
+        f.reset();
+        assert_eq!(f.update(-7.0), 0.0);
+    }
+
+    #[test]
+    fn invalid_parameters_are_rejected() {
+        for (l, t) in [
+            (0.0, 0.001),
+            (10.0, 0.0),
+            (f64::NAN, 0.001),
+            (10.0, f64::INFINITY),
+        ] {
+            assert!(FilteredDerivative::new(l, t, Discretization::Tustin).is_err());
+        }
+    }
+}

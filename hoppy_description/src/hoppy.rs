@@ -141,12 +141,14 @@ impl HoppyModel {
             message: e.to_string(),
         })?;
         for name in JOINT_NAMES {
-            let joint = robot.joints.iter().find(|j| j.name == name).ok_or_else(|| {
-                DescriptionError::MissingJoint {
+            let joint = robot
+                .joints
+                .iter()
+                .find(|j| j.name == name)
+                .ok_or_else(|| DescriptionError::MissingJoint {
                     joint: name.to_owned(),
                     required_by: "the HOPPY model".to_owned(),
-                }
-            })?;
+                })?;
             if joint.joint_type != urdf_rs::JointType::Revolute {
                 return Err(DescriptionError::UnsupportedJointType {
                     joint: name.to_owned(),
@@ -172,12 +174,16 @@ impl HoppyModel {
                 });
             }
         }
-        debug_assert!((0..4).all(|i| matches!(chain.joint_kind(i), Some(MovingKind::Revolute { .. }))));
+        debug_assert!(
+            (0..4).all(|i| matches!(chain.joint_kind(i), Some(MovingKind::Revolute { .. })))
+        );
         let toe = chain.frame_id(TOE_LINK)?;
-        let toe_body = chain.frame_body(toe).ok_or_else(|| DescriptionError::MissingLink {
-            link: TOE_LINK.to_owned(),
-            required_by: "the HOPPY model (the toe must move with the leg)".to_owned(),
-        })?;
+        let toe_body = chain
+            .frame_body(toe)
+            .ok_or_else(|| DescriptionError::MissingLink {
+                link: TOE_LINK.to_owned(),
+                required_by: "the HOPPY model (the toe must move with the leg)".to_owned(),
+            })?;
         let toe_offset = {
             // toe origin in its body's frame
             let kin = chain.kinematics(&Q::zeros());
@@ -298,20 +304,23 @@ impl HoppyModel {
     pub fn toe_velocity(&self, q: &Q, dq: &Q) -> Vector3<f64> {
         let kin = self.chain.kinematics(q);
         let m = kin.motion(dq, None);
-        m.world_point_motion(Some(self.toe_body), &self.toe_world(&kin)).0
+        m.world_point_motion(Some(self.toe_body), &self.toe_world(&kin))
+            .0
     }
 
     /// Toe `dJ/dt dq`, m/s^2.
     pub fn toe_jdot_dq(&self, q: &Q, dq: &Q) -> Vector3<f64> {
         let kin = self.chain.kinematics(q);
         let m = kin.motion(dq, None);
-        m.world_point_motion(Some(self.toe_body), &self.toe_world(&kin)).1
+        m.world_point_motion(Some(self.toe_body), &self.toe_world(&kin))
+            .1
     }
 
     /// Time derivative `dJ/dt` of the toe Jacobian (3x4).
     pub fn toe_jacobian_dot(&self, q: &Q, dq: &Q) -> Matrix3x4<f64> {
         let kin = self.chain.kinematics(q);
-        kin.motion(dq, None).point_jacobian_dot(self.toe, &Vector3::zeros())
+        kin.motion(dq, None)
+            .point_jacobian_dot(self.toe, &Vector3::zeros())
     }
 
     /// Hip axis position (origin of the spec's frame 2), world, m.

@@ -203,3 +203,99 @@ impl Motor {
         self.polygon.clamp_torque(torque, joint_speed)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{Actuator, HoppyParams};
+
+    fn hip() -> Motor {
+        HoppyParams::packaged().unwrap().motor(Actuator::Hip)
+    }
+
+    #[test]
+    fn current_follows_ohms_law_with_back_emf_and_limits() {
+        let m = hip();
+        let n = m.gear_ratio;
+        assert!((m.current(6.0, 0.0) - 6.0 / 1.3).abs() < 1e-12);
+        // back-EMF at 10 rad/s joint speed
+        let want = (6.0 - 0.0186 * n * 10.0) / 1.3;
+        assert!((m.current(6.0, 10.0) - want).abs() < 1e-12);
+        // voltage clamp: 20 V acts as 12 V
+        assert_eq!(m.current(20.0, 0.0), m.current(12.0, 0.0));
+        assert_eq!(m.current(-20.0, 0.0), m.current(-12.0, 0.0));
+        // current clamp: driving against a fast reverse motion
+        assert_eq!(m.current(12.0, -60.0), m.current_limit);
+        assert!(m.current(12.0, -30.0) < m.current_limit);
+        assert!(m.current(f64::NAN, 0.0).is_nan());
+    }
+
+    #[test]
+    fn torque_contains_the_back_emf_damping() {
+        let m = hip();
+        let b = m.back_emf_damping();
+        assert!((b - 0.0186 * 0.0135 * 26.9 * 26.9 / 1.3).abs() < 1e-15);
+        for w in [-5.0, -1.0, 0.5, 3.0] {
+            let d = m.torque(4.0, w) - m.torque(4.0, 0.0);
+            assert!((d + b * w).abs() < 1e-12, "w = {w}");
+        }
+        assert!((m.reflected_inertia() - 7e-6 * 26.9 * 26.9).abs() < 1e-15);
+    }
+
+    #[test]
+    fn voltage_map_inverts_the_motor_and_clamps() {
+        let m = hip();
+        for (tau, w) in [(0.5, 0.0), (-1.2, 3.0), (2.0, -4.0)] {
+            let v = m.volts_for_torque(tau, w, true);
+            assert!((m.torque(v, w) - tau).abs() < 1e-12);
+            // without compensation the torque at speed w falls short by B_emf w
+            let v0 = m.volts_for_torque(tau, w, false);
+            assert!((m.torque(v0, w) - (tau - m.back_emf_damping() * w)).abs() < 1e-12);
+        }
+        assert_eq!(m.volts_for_torque(50.0, 0.0, false), 12.0);
+        assert_eq!(m.volts_for_torque(-50.0, 0.0, true), -12.0);
+    }
+
+    #[test]
+    fn packaged_polygons() {
+        let p = HoppyParams::packaged().unwrap();
+        let hip = p.motor(Actuator::Hip);
+        let knee = p.motor(Actuator::Knee);
+        // At rest the back-EMF rows bind: |tau| <= 3.3356 (hip), 3.5712 (knee).
+        assert_eq!(hip.torque_interval(0.0), (-3.3356, 3.3356));
+        assert_eq!(knee.torque_interval(0.0), (-3.5712, 3.5712));
+        // At 10 rad/s: tau <= 3.3356 - 1.391, tau >= -4.3578 (the pure torque row).
+        let (lo, hi) = hip.torque_interval(10.0);
+        assert!((hi - (3.3356 - 1.391)).abs() < 1e-12);
+        assert_eq!(lo, -4.3578);
+        assert!((hip.clamp_torque(3.0, 10.0) - hi).abs() < 1e-15);
+        assert_eq!(hip.clamp_torque(-1.0, 10.0), -1.0);
+        // The pure torque rows are the 12 A the original's polygons assume.
+        for m in [&hip, &knee] {
+            let bound = m.polygon.rows()[0].bound;
+            assert!((bound / (m.torque_constant * m.gear_ratio) - 12.0).abs() < 1e-9);
+        }
+        // Beyond the speed range the interval collapses to a point between the bounds.
+        let (lo, hi) = hip.torque_interval(100.0);
+        assert_eq!(lo, hi);
+        assert!((lo - 0.5 * (-4.3578 + 3.3356 - 13.91)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn clamped_torque_is_always_feasible() {
+        let m = hip();
+        for i in 0..200 {
+            let w = -50.0 + 0.5 * i as f64;
+            for tau in [-10.0, -3.0, 0.0, 2.5, 10.0] {
+                let c = m.clamp_torque(tau, w);
+                let (lo, hi) = m.torque_interval(w);
+                if lo < hi {
+                    assert!(m.polygon.contains(w, c), "w {w} tau {tau} -> {c}");
+                    if m.polygon.contains(w, tau) {
+                        assert_eq!(c, tau);
+                    }
+                }
+            }
+        }
+    }
+}

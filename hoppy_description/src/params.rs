@@ -195,7 +195,12 @@ pub struct SpeedFilterParams {
     pub sample_period: f64,
 }
 
-fn check(field: String, value: f64, ok: bool, reason: &'static str) -> Result<(), DescriptionError> {
+fn check(
+    field: String,
+    value: f64,
+    ok: bool,
+    reason: &'static str,
+) -> Result<(), DescriptionError> {
     if ok && value.is_finite() {
         Ok(())
     } else {
@@ -208,7 +213,12 @@ fn check(field: String, value: f64, ok: bool, reason: &'static str) -> Result<()
 }
 
 fn positive(field: &str, value: f64) -> Result<(), DescriptionError> {
-    check(field.to_owned(), value, value > 0.0, "must be positive and finite")
+    check(
+        field.to_owned(),
+        value,
+        value > 0.0,
+        "must be positive and finite",
+    )
 }
 
 impl HoppyParams {
@@ -281,7 +291,12 @@ impl HoppyParams {
         check("spring.slope".into(), s.slope, true, "must be finite")?;
         check("spring.offset".into(), s.offset, true, "must be finite")?;
         let c = &self.contact;
-        check("contact.ground_height".into(), c.ground_height, true, "must be finite")?;
+        check(
+            "contact.ground_height".into(),
+            c.ground_height,
+            true,
+            "must be finite",
+        )?;
         check(
             "contact.liftoff_force".into(),
             c.liftoff_force,
@@ -289,7 +304,10 @@ impl HoppyParams {
             "must be non-negative and finite",
         )?;
         positive("speed_filter.cutoff", self.speed_filter.cutoff)?;
-        positive("speed_filter.sample_period", self.speed_filter.sample_period)?;
+        positive(
+            "speed_filter.sample_period",
+            self.speed_filter.sample_period,
+        )?;
         Ok(())
     }
 
@@ -355,5 +373,48 @@ impl Default for HoppyParams {
             Ok(p) => p,
             Err(e) => unreachable!("packaged config/hoppy.yaml is invalid: {e}"),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn packaged_values_and_derived_quantities() {
+        let p = HoppyParams::packaged().unwrap();
+        assert_eq!(p, HoppyParams::default());
+        assert_eq!(p.gravity_vector(), nalgebra::Vector3::new(0.0, 0.0, -9.81));
+        assert!((p.actuators.hip.gear_ratio() - 26.9).abs() < 1e-12);
+        assert!((p.actuators.knee.gear_ratio() - 28.8).abs() < 1e-12);
+        // spring: 2 * (-0.0242 q + 0.0108)
+        assert!((p.spring.torque(-1.0) - 2.0 * (0.0242 + 0.0108)).abs() < 1e-15);
+        assert_eq!(p.contact.liftoff_force, 1.5);
+        let f = p.speed_filter();
+        assert_eq!((f.cutoff(), f.sample_period()), (10.0, 0.001));
+    }
+
+    #[test]
+    fn yaml_round_trip() {
+        let p = HoppyParams::packaged().unwrap();
+        let text = serde_yaml::to_string(&p).unwrap();
+        assert_eq!(HoppyParams::from_yaml_str(&text).unwrap(), p);
+    }
+
+    #[test]
+    fn out_of_range_values_name_the_field() {
+        let yaml = crate::PACKAGED_PARAMS.replace("supply_voltage: 12.0", "supply_voltage: -12.0");
+        match HoppyParams::from_yaml_str(&yaml) {
+            Err(DescriptionError::InvalidParam { field, value, .. }) => {
+                assert_eq!(field, "driver.supply_voltage");
+                assert_eq!(value, -12.0);
+            }
+            other => panic!("{other:?}"),
+        }
+        let yaml = crate::PACKAGED_PARAMS.replace("cutoff: 10.0", "cutoff: .nan");
+        assert!(matches!(
+            HoppyParams::from_yaml_str(&yaml),
+            Err(DescriptionError::InvalidParam { field, .. }) if field == "speed_filter.cutoff"
+        ));
     }
 }

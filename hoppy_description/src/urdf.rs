@@ -191,7 +191,9 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<BodyInertia, DescriptionError> {
         "inertia",
         &[i.ixx, i.ixy, i.ixz, i.iyy, i.iyz, i.izz],
     )?;
-    let tensor = Matrix3::new(i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz);
+    let tensor = Matrix3::new(
+        i.ixx, i.ixy, i.ixz, i.ixy, i.iyy, i.iyz, i.ixz, i.iyz, i.izz,
+    );
     let origin = pose(&link.inertial.origin, &element)?;
     if m == 0.0 && tensor.iter().all(|&v| v == 0.0) {
         return Ok(BodyInertia::zero());
@@ -345,7 +347,7 @@ pub fn chain_from_robot(robot: &urdf_rs::Robot) -> Result<ChainSpec, Description
                 check_finite(&element, "axis", &joint.axis.xyz[..])?;
                 let axis = Vector3::from(*joint.axis.xyz);
                 let norm = axis.norm();
-                if !(norm > 1e-12) {
+                if norm <= 1e-12 {
                     return Err(DescriptionError::BadAxis {
                         joint: joint.name.clone(),
                         norm,
@@ -382,7 +384,8 @@ pub fn chain_from_robot(robot: &urdf_rs::Robot) -> Result<ChainSpec, Description
                 return Err(DescriptionError::UnsupportedJointType {
                     joint: joint.name.clone(),
                     joint_type: joint_type_name(other).to_owned(),
-                    expected: "the serial-chain model supports only revolute, continuous and fixed joints",
+                    expected:
+                        "the serial-chain model supports only revolute, continuous and fixed joints",
                 })
             }
         }

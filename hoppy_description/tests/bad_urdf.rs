@@ -9,7 +9,11 @@ fn hoppy(urdf: &str) -> DescriptionError {
 
 /// Replaces exactly one occurrence (so each test breaks what it says it breaks).
 fn replace_once(from: &str, to: &str) -> String {
-    assert_eq!(PACKAGED_URDF.matches(from).count(), 1, "`{from}` must occur once");
+    assert_eq!(
+        PACKAGED_URDF.matches(from).count(),
+        1,
+        "`{from}` must occur once"
+    );
     PACKAGED_URDF.replace(from, to)
 }
 
@@ -26,7 +30,14 @@ fn packaged_urdf_is_accepted() {
     let frames: Vec<&str> = model.chain().frame_names().collect();
     assert_eq!(
         frames,
-        ["base_link", "post_link", "boom_link", "thigh_link", "shank_link", "toe_link"]
+        [
+            "base_link",
+            "post_link",
+            "boom_link",
+            "thigh_link",
+            "shank_link",
+            "toe_link"
+        ]
     );
     assert!(Chain::<4>::from_urdf_str(PACKAGED_URDF).is_ok());
 }
@@ -248,7 +259,10 @@ fn duplicate_names() {
 #[test]
 fn zero_axis() {
     let start = PACKAGED_URDF.find(r#"<joint name="knee_joint""#).unwrap();
-    let axis_at = start + PACKAGED_URDF[start..].find(r#"<axis xyz="1 0 0"/>"#).unwrap();
+    let axis_at = start
+        + PACKAGED_URDF[start..]
+            .find(r#"<axis xyz="1 0 0"/>"#)
+            .unwrap();
     let urdf = format!(
         "{}<axis xyz=\"0 0 0\"/>{}",
         &PACKAGED_URDF[..axis_at],
@@ -299,7 +313,8 @@ fn parameters_naming_an_unknown_joint_or_out_of_range() {
             joint: "ankle_joint".into()
         }
     );
-    let yaml = hoppy_description::PACKAGED_PARAMS.replace("gearbox_ratio: 19.2", "gearbox_ratio: 0");
+    let yaml =
+        hoppy_description::PACKAGED_PARAMS.replace("gearbox_ratio: 19.2", "gearbox_ratio: 0");
     let err = HoppyParams::from_yaml_str(&yaml).unwrap_err();
     assert!(
         matches!(&err, DescriptionError::InvalidParam { field, value, .. }

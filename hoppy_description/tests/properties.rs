@@ -69,7 +69,10 @@ fn check_chain<const N: usize>(
     // RNEA vs CRBA: ID(q, dq, ddq) = M ddq + ID(q, dq, 0); gravity alone; C dq.
     let bias = kin.motion(&dq, None).inverse_dynamics(&G);
     let id = kin.motion(&dq, Some(&ddq)).inverse_dynamics(&G);
-    assert!(max_abs(&(id - (m * ddq + bias))) < 1e-10, "RNEA != M ddq + bias");
+    assert!(
+        max_abs(&(id - (m * ddq + bias))) < 1e-10,
+        "RNEA != M ddq + bias"
+    );
     let grav = kin.gravity(&G);
     let zero = SVector::<f64, N>::zeros();
     assert!(max_abs(&(grav - kin.motion(&zero, None).inverse_dynamics(&G))) < 1e-12);
@@ -94,7 +97,8 @@ fn check_chain<const N: usize>(
     for k in 0..N {
         let mut e = SVector::<f64, N>::zeros();
         e[k] = h;
-        let fd = (chain.kinematics(&(q + e)).mass_matrix() - chain.kinematics(&(q - e)).mass_matrix())
+        let fd = (chain.kinematics(&(q + e)).mass_matrix()
+            - chain.kinematics(&(q - e)).mass_matrix())
             / (2.0 * h);
         assert!(max_abs(&(fd - partials[k])) < 1e-7, "dM/dq{k}");
     }
@@ -102,7 +106,10 @@ fn check_chain<const N: usize>(
         - chain.kinematics(&(q - dq * h)).mass_matrix())
         / (2.0 * h);
     let s = m_dot - c * 2.0;
-    assert!(max_abs(&(s + s.transpose())) < 1e-7, "dM/dt - 2C not skew: {s}");
+    assert!(
+        max_abs(&(s + s.transpose())) < 1e-7,
+        "dM/dt - 2C not skew: {s}"
+    );
 
     // Energies: KE = 1/2 dq^T M dq; G = dV/dq.
     let ke = kin.motion(&dq, None).kinetic_energy();
@@ -135,10 +142,16 @@ fn check_chain<const N: usize>(
     let j_dot = motion.point_jacobian_dot(tip, &point);
     assert!(max_abs(&(j_dot_fd - j_dot)) < 1e-7, "dJ/dt");
     let jdq = motion.point_acceleration(tip, &point);
-    assert!((jdq - j_dot * dq).abs().max() < 1e-10, "dJ dq != dJ/dt * dq");
+    assert!(
+        (jdq - j_dot * dq).abs().max() < 1e-10,
+        "dJ dq != dJ/dt * dq"
+    );
     // With ddq, the point acceleration is J ddq + dJ dq.
     let acc = kin.motion(&dq, Some(&ddq)).point_acceleration(tip, &point);
-    assert!((acc - (jac * ddq + jdq)).abs().max() < 1e-10, "point acceleration");
+    assert!(
+        (acc - (jac * ddq + jdq)).abs().max() < 1e-10,
+        "point acceleration"
+    );
 }
 
 /// One RK4 step of the unactuated, undamped chain `M ddq = -(C dq + G)`.
@@ -171,10 +184,17 @@ fn energy<const N: usize>(chain: &Chain<N>, q: &SVector<f64, N>, dq: &SVector<f6
 }
 
 /// Relative energy drift over `steps` RK4 steps.
-fn energy_drift<const N: usize>(chain: &Chain<N>, q0: SVector<f64, N>, dq0: SVector<f64, N>) -> f64 {
+fn energy_drift<const N: usize>(
+    chain: &Chain<N>,
+    q0: SVector<f64, N>,
+    dq0: SVector<f64, N>,
+) -> f64 {
     let (mut q, mut dq) = (q0, dq0);
     let e0 = energy(chain, &q, &dq);
-    let scale = e0.abs().max(chain.kinematics(&q).motion(&dq, None).kinetic_energy()).max(1e-3);
+    let scale = e0
+        .abs()
+        .max(chain.kinematics(&q).motion(&dq, None).kinetic_energy())
+        .max(1e-3);
     let mut worst = 0.0f64;
     for _ in 0..2000 {
         (q, dq) = rk4(chain, q, dq, 2.5e-4);
@@ -290,13 +310,19 @@ fn a_wrong_dynamics_drifts_energy() {
     // The conservation check has teeth: dropping the Coriolis term from the bias makes the
     // energy drift far beyond the tolerance used above.
     let chain = arm();
-    let (mut q, mut dq) = (SVector::<f64, 3>::new(0.3, -1.0, 2.0), SVector::<f64, 3>::new(2.0, -3.0, 1.0));
+    let (mut q, mut dq) = (
+        SVector::<f64, 3>::new(0.3, -1.0, 2.0),
+        SVector::<f64, 3>::new(2.0, -3.0, 1.0),
+    );
     let e0 = energy(&chain, &q, &dq);
     let dt = 2.5e-4;
     for _ in 0..2000 {
         let f = |q: SVector<f64, 3>, _dq: SVector<f64, 3>| {
             let kin = chain.kinematics(&q);
-            kin.mass_matrix().cholesky().unwrap().solve(&(-kin.gravity(&G)))
+            kin.mass_matrix()
+                .cholesky()
+                .unwrap()
+                .solve(&(-kin.gravity(&G)))
         };
         let a = f(q, dq);
         dq += a * dt;
@@ -311,7 +337,8 @@ fn fixed_links_are_lumped_into_their_body() {
     let chain = arm();
     let l2 = chain.body_inertia(1).unwrap();
     assert!((l2.mass - 1.3).abs() < 1e-15);
-    let motor_com_in_l2 = nalgebra::Rotation3::from_euler_angles(0.0, 0.3, 0.0) * Vector3::new(0.0, 0.02, 0.0)
+    let motor_com_in_l2 = nalgebra::Rotation3::from_euler_angles(0.0, 0.3, 0.0)
+        * Vector3::new(0.0, 0.02, 0.0)
         + Vector3::new(0.3, 0.0, 0.0);
     let want = (Vector3::new(0.15, 0.0, 0.01) * 0.8 + motor_com_in_l2 * 0.5) / 1.3;
     assert!((l2.com - want).abs().max() < 1e-15);
@@ -319,5 +346,10 @@ fn fixed_links_are_lumped_into_their_body() {
     let kin = chain.kinematics(&SVector::<f64, 3>::zeros());
     let tool = kin.frame_pose(chain.frame_id("tool").unwrap());
     let l3 = kin.frame_pose(chain.frame_id("l3").unwrap());
-    assert!((tool.translation - l3.apply(&Vector3::new(0.0, 0.01, -0.2))).abs().max() < 1e-15);
+    assert!(
+        (tool.translation - l3.apply(&Vector3::new(0.0, 0.01, -0.2)))
+            .abs()
+            .max()
+            < 1e-15
+    );
 }

@@ -15,7 +15,13 @@ fn matrix(v: &Value) -> DMatrix<f64> {
     let rows: Vec<Vec<f64>> = match v {
         Value::Array(a) if a.first().is_some_and(Value::is_array) => a
             .iter()
-            .map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect())
+            .map(|r| {
+                r.as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|x| x.as_f64().unwrap())
+                    .collect()
+            })
             .collect(),
         Value::Array(a) => a.iter().map(|x| vec![x.as_f64().unwrap()]).collect(),
         other => panic!("not a matrix: {other}"),
@@ -82,11 +88,29 @@ fn every_entry_of_the_original_model_states() {
         let bias: Vec<f64> = (0..4)
             .map(|k| s["Cdq"][k].as_f64().unwrap() + s["G"][k].as_f64().unwrap())
             .collect();
-        check(i, "step bias", dyn_of(&st.bias), &serde_json::json!(bias), &mut worst);
+        check(
+            i,
+            "step bias",
+            dyn_of(&st.bias),
+            &serde_json::json!(bias),
+            &mut worst,
+        );
         let ct = st.contact.unwrap();
         check(i, "step Jhc", dyn_of(&ct.jacobian), &s["Jhc"], &mut worst);
-        check(i, "step dJhc_dq", dyn_of(&ct.jdot_dq), &s["dJhc_dq"], &mut worst);
-        check(i, "step p_toe", dyn_of(&st.toe_position), &s["p_toe"], &mut worst);
+        check(
+            i,
+            "step dJhc_dq",
+            dyn_of(&ct.jdot_dq),
+            &s["dJhc_dq"],
+            &mut worst,
+        );
+        check(
+            i,
+            "step p_toe",
+            dyn_of(&st.toe_position),
+            &s["p_toe"],
+            &mut worst,
+        );
     }
     assert_eq!(checked, 20 * 14);
     eprintln!("worst error over all entries: {worst:e}");
@@ -119,11 +143,27 @@ fn the_fixture_parameters_are_the_urdf_parameters() {
         let b = model.chain().body_inertia(i).unwrap();
         let k = i + 1;
         assert!((b.mass - p(&format!("M{k}"))).abs() < 1e-15, "mass {k}");
-        let r = Vector3::new(p(&format!("rx{k}")), p(&format!("ry{k}")), p(&format!("rz{k}")));
-        assert!((b.com - (offset + r)).abs().max() < 1e-15, "com {k}: {}", b.com);
+        let r = Vector3::new(
+            p(&format!("rx{k}")),
+            p(&format!("ry{k}")),
+            p(&format!("rz{k}")),
+        );
+        assert!(
+            (b.com - (offset + r)).abs().max() < 1e-15,
+            "com {k}: {}",
+            b.com
+        );
         let j = |n: &str| p(&format!("J{n}{k}"));
         let want = nalgebra::Matrix3::new(
-            j("xx"), j("xy"), j("xz"), j("xy"), j("yy"), j("yz"), j("xz"), j("yz"), j("zz"),
+            j("xx"),
+            j("xy"),
+            j("xz"),
+            j("xy"),
+            j("yy"),
+            j("yz"),
+            j("xz"),
+            j("yz"),
+            j("zz"),
         );
         assert!((b.inertia - want).abs().max() < 1e-15, "inertia {k}");
     }
@@ -146,10 +186,18 @@ fn spec_reference_values() {
     let want_cdq = Q::new(-0.0282398873, -0.0189610357, -0.0011841794, -0.0009172374);
     assert!((cdq - want_cdq).abs().max() < 1e-9, "C dq {cdq}");
     let bias = model.bias(&q, &dq);
-    assert!((bias - (want_cdq + want_g)).abs().max() < 1e-9, "bias {bias}");
+    assert!(
+        (bias - (want_cdq + want_g)).abs().max() < 1e-9,
+        "bias {bias}"
+    );
     // diag M to the digits given: 0.60446, 0.59796, 0.0035328, 0.00050686
     let m = model.mass_matrix(&q);
-    let want_diag = [(0.60446, 1e-5), (0.59796, 1e-5), (0.0035328, 1e-7), (0.00050686, 1e-8)];
+    let want_diag = [
+        (0.60446, 1e-5),
+        (0.59796, 1e-5),
+        (0.0035328, 1e-7),
+        (0.00050686, 1e-8),
+    ];
     for (k, (want, half_ulp)) in want_diag.iter().enumerate() {
         assert!(
             (m[(k, k)] - want).abs() <= 0.5 * half_ulp * 1.0000001,
@@ -157,4 +205,45 @@ fn spec_reference_values() {
             m[(k, k)]
         );
     }
+}
+
+#[test]
+fn urdf_limits_match_params() {
+    // URDF requires effort and velocity limits; for the actuated joints they are copies of the
+    // YAML polygon (torque bound, no-load speed). This test keeps the two from diverging.
+    let model = HoppyModel::packaged().unwrap();
+    for act in hoppy_description::Actuator::ALL {
+        let a = model.params().actuator(act);
+        let i = model.chain().joint_index(&a.joint).unwrap();
+        match model.chain().joint_kind(i).unwrap() {
+            hoppy_description::urdf::MovingKind::Revolute {
+                effort, velocity, ..
+            } => {
+                assert_eq!(effort, a.polygon.torque_bound, "{act:?} effort");
+                assert!(
+                    (velocity - a.polygon.no_load_speed()).abs() < 1e-14,
+                    "{act:?} velocity"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}
+
+#[test]
+fn rotor_inertia_back_emf_spring_and_actuation() {
+    let model = HoppyModel::packaged().unwrap();
+    let mr = model.rotor_inertia();
+    assert!((mr[(2, 2)] - 7e-6 * 26.9 * 26.9).abs() < 1e-15);
+    assert!((mr[(3, 3)] - 7e-6 * 28.8 * 28.8).abs() < 1e-15);
+    assert_eq!(mr[(0, 0)] + mr[(1, 1)], 0.0);
+    let b = model.back_emf_damping();
+    assert!((b[(3, 3)] - 0.0186 * 0.0135 * 28.8 * 28.8 / 1.3).abs() < 1e-15);
+    let q = Q::new(0.4, 0.1, 1.0, -1.2);
+    let tau = model.spring_torque(&q);
+    assert_eq!(tau.fixed_rows::<3>(0).norm(), 0.0);
+    assert!((tau[3] - 2.0 * (-0.0242 * -1.2 + 0.0108)).abs() < 1e-15);
+    assert_eq!(model.actuated_joints(), [2, 3]);
+    let u = nalgebra::Vector2::new(1.5, -0.5);
+    assert_eq!(model.actuation_matrix() * u, Q::new(0.0, 0.0, 1.5, -0.5));
 }

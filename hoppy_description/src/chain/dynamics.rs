@@ -51,10 +51,7 @@ impl SpatialInertia {
     /// Momentum `(n, f)` of this inertia moving with `(w, v)`.
     #[inline]
     fn apply(&self, w: &Vector3<f64>, v: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        (
-            self.i_o * w + self.h.cross(v),
-            v * self.m - self.h.cross(w),
-        )
+        (self.i_o * w + self.h.cross(v), v * self.m - self.h.cross(w))
     }
 }
 
@@ -79,7 +76,11 @@ impl<const N: usize> Kinematics<'_, N> {
     pub(crate) fn body_world_inertia(&self, i: usize) -> (f64, Vector3<f64>, Matrix3<f64>) {
         let b = &self.chain.joints[i].body;
         let r = &self.rot[i];
-        (b.mass, self.pos[i] + r * b.com, r * b.inertia * r.transpose())
+        (
+            b.mass,
+            self.pos[i] + r * b.com,
+            r * b.inertia * r.transpose(),
+        )
     }
 
     /// Joint `i`'s unit motion `S_i` in Plücker coordinates at the root origin.

@@ -118,7 +118,12 @@ impl<'a, const N: usize> Kinematics<'a, N> {
     /// Pose of every frame, root to tip, with its link name.
     pub fn frame_poses(&self) -> Vec<(&'a str, Transform)> {
         (0..self.chain.frames.len())
-            .map(|i| (self.chain.frames[i].name.as_str(), self.frame_pose(FrameId(i))))
+            .map(|i| {
+                (
+                    self.chain.frames[i].name.as_str(),
+                    self.frame_pose(FrameId(i)),
+                )
+            })
             .collect()
     }
 
