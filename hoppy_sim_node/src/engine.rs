@@ -224,26 +224,44 @@ impl Engine {
         let mut events_here = 0usize;
         let mut last_event_t = f64::NEG_INFINITY;
         let mut just_lifted = false;
+        // First-same-as-last: the derivative and event value at the current state, valid until
+        // the phase, the state or the external force changes.
+        let mut fsal: Option<(StateVector, f64)> = None;
+        let threshold = self.model.params().contact.liftoff_force;
+        let ground = self.model.params().contact.ground_height;
         while state.t < t_end {
-            if let Some(h) = hops_target {
-                if state.liftoffs >= h {
-                    return Ok(StopReason::Hops);
-                }
+            if hops_target.is_some_and(|h| state.liftoffs >= h) {
+                return Ok(StopReason::Hops);
             }
-            // Impulsive kicks due now.
-            self.apply_impulses(state, observer);
+            if self.apply_impulses(state, observer) {
+                fsal = None;
+            }
             let t_stop = self.next_breakpoint(state.t).min(t_end);
             let model = &*self.model;
             let plant = Plant::new(model, &self.params);
             let terrain = &self.scenario.terrain;
             let scenario = &self.scenario;
             let phase = state.phase;
+            let event_value = |ev: &Evaluation| match phase {
+                Phase::Flight => ev.toe.z - ground - terrain.height_at(ev.toe.x, ev.toe.y),
+                Phase::Stance { .. } => ev.liftoff_force.unwrap_or(f64::NAN) - threshold,
+            };
+            let last = std::cell::Cell::new(None::<Evaluation>);
             let mut rhs = |t: f64, y: &StateVector| -> StateVector {
                 let cmd = law(t, y, &phase);
                 let ext = Vector3::from(scenario.kick_force(t));
-                plant.evaluate(y, &phase, &cmd, &ext).dy
+                let ev = plant.evaluate(y, &phase, &cmd, &ext);
+                last.set(Some(ev));
+                ev.dy
             };
-            let dy0 = rhs(state.t, &state.y);
+            let (dy0, mut g0) = match fsal.take() {
+                Some(v) => v,
+                None => {
+                    let dy = rhs(state.t, &state.y);
+                    let ev = last.get().map_or(f64::NAN, |e| event_value(&e));
+                    (dy, ev)
+                }
+            };
             self.integrator.h_next = state.h_next;
             let step = self
                 .integrator
@@ -252,10 +270,18 @@ impl Engine {
                     t: state.t,
                     source: e,
                 })?;
-            // Event function of the current phase, on the dense output.
-            let threshold = model.params().contact.liftoff_force;
-            let ground = model.params().contact.ground_height;
+            state.h_next = self.integrator.h_next;
+            // The last evaluation of an accepted step is its FSAL stage at (t1, y1).
+            let g1 = last.get().map_or(f64::NAN, |e| event_value(&e));
+            if just_lifted && phase == Phase::Flight {
+                // The toe leaves the ground at height zero: only a further descent is a
+                // touchdown (an immediate one if it goes straight back down).
+                g0 = g0.max(f64::MIN_POSITIVE);
+            }
             let mut g = |t: f64| -> f64 {
+                if t == step.t1 {
+                    return g1;
+                }
                 let y = step.eval(t);
                 match phase {
                     Phase::Flight => {
@@ -266,28 +292,25 @@ impl Engine {
                     Phase::Stance { .. } => {
                         let cmd = law(t, &y, &phase);
                         let ext = Vector3::from(scenario.kick_force(t));
-                        plant
-                            .liftoff_normal_force(&y, &phase, &cmd, &ext)
-                            .unwrap_or(f64::NAN)
-                            - threshold
+                        event_value(&plant.evaluate(&y, &phase, &cmd, &ext))
                     }
                 }
             };
-            let mut g0 = g(step.t0);
-            if just_lifted && phase == Phase::Flight {
-                // The toe leaves the ground at height zero: only a further descent is a
-                // touchdown (an immediate one if it goes straight back down).
-                g0 = g0.max(f64::MIN_POSITIVE);
-            }
+            // Toe height is cheap: sample inside the step so that a graze that starts and ends
+            // inside one step is seen. The liftoff force is smooth and monotone near liftoff:
+            // its end values suffice.
+            let samples = match phase {
+                Phase::Flight => self.params.event_samples,
+                Phase::Stance { .. } => 1,
+            };
             let crossing = first_falling_crossing(
                 &mut g,
                 step.t0,
                 step.t1,
                 g0,
-                self.params.event_samples,
+                samples,
                 self.params.event_time_tol,
             );
-            state.h_next = self.integrator.h_next;
             let t_valid = crossing.unwrap_or(step.t1);
             {
                 let mut eval = |t: f64| {
@@ -309,16 +332,22 @@ impl Engine {
                 None => {
                     state.t = step.t1;
                     state.y = step.y1;
+                    fsal = Some((step.dy1, g1));
                     if self.params.project_constraint {
                         if let Some(pf) = phase.foothold() {
-                            project_onto_constraint(&plant, &mut state.y, &pf);
+                            if project_onto_constraint(&plant, &mut state.y, &pf) {
+                                fsal = None;
+                            }
                         }
+                    }
+                    if self.next_breakpoint(state.t - f64::EPSILON) <= state.t {
+                        // The external force switches here: the derivative is stale.
+                        fsal = None;
                     }
                 }
                 Some(te) => {
                     state.t = te;
                     state.y = step.eval(te);
-                    // The step was cut: its size says nothing about the next natural step.
                     if te == last_event_t {
                         events_here += 1;
                     } else {
@@ -347,10 +376,8 @@ impl Engine {
                 }
             }
         }
-        if let Some(h) = hops_target {
-            if state.liftoffs >= h {
-                return Ok(StopReason::Hops);
-            }
+        if hops_target.is_some_and(|h| state.liftoffs >= h) {
+            return Ok(StopReason::Hops);
         }
         Ok(StopReason::Time)
     }
@@ -388,7 +415,12 @@ impl Engine {
             .unwrap_or(f64::INFINITY)
     }
 
-    fn apply_impulses<O: Observer + ?Sized>(&mut self, state: &mut SimState, observer: &mut O) {
+    /// Applies the impulsive kicks due at the current time; true if any was applied.
+    fn apply_impulses<O: Observer + ?Sized>(
+        &mut self,
+        state: &mut SimState,
+        observer: &mut O,
+    ) -> bool {
         let due: Vec<[f64; 3]> = self
             .scenario
             .kicks
@@ -396,6 +428,7 @@ impl Engine {
             .filter(|k| k.duration == 0.0 && k.t == state.t)
             .map(|k| k.force)
             .collect();
+        let any = !due.is_empty();
         for impulse in due {
             let plant = self.plant();
             let q = state.q();
@@ -413,6 +446,7 @@ impl Engine {
             };
             observer.on_event(&ev, state);
         }
+        any
     }
 
     /// Applies touchdown at the current state; returns true when the stance would start with a
@@ -449,7 +483,8 @@ impl Engine {
         let cmd = law(state.t, &state.y, &state.phase);
         let ext = Vector3::from(self.scenario.kick_force(state.t));
         let fz = plant
-            .liftoff_normal_force(&state.y, &state.phase, &cmd, &ext)
+            .evaluate(&state.y, &state.phase, &cmd, &ext)
+            .liftoff_force
             .unwrap_or(f64::NAN);
         fz.is_finite() && fz <= self.model.params().contact.liftoff_force
     }
@@ -486,20 +521,31 @@ fn contact_axes(pf: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     (ez.cross(&ex), ez)
 }
 
+/// Drift below this (m, m/s) is left alone: projecting costs a fresh derivative evaluation.
+const DRIFT_TOLERANCE: f64 = 1e-11;
+
 /// Projects a stance state onto the position and velocity constraints in the inertia metric
-/// (the smallest kinetic-energy change), removing integration drift.
-fn project_onto_constraint(plant: &Plant<'_>, y: &mut StateVector, pf: &Vector3<f64>) {
+/// (the smallest kinetic-energy change), removing integration drift. Returns true if it changed
+/// the state.
+fn project_onto_constraint(plant: &Plant<'_>, y: &mut StateVector, pf: &Vector3<f64>) -> bool {
     let mut q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
+    let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
+    let phi = constraint_residual(plant.model, &q, pf);
+    let jc = plant.model.contact_jacobian(&q, pf);
+    if phi.amax() < DRIFT_TOLERANCE && (jc * dq).amax() < DRIFT_TOLERANCE {
+        return false;
+    }
+    let mut phi = phi;
     for _ in 0..3 {
-        let phi = constraint_residual(plant.model, &q, pf);
         if phi.amax() < 1e-14 {
             break;
         }
         q += plant.constraint_correction(&q, pf, &phi);
+        phi = constraint_residual(plant.model, &q, pf);
     }
-    let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
     let jc = plant.model.contact_jacobian(&q, pf);
     let dq = dq + plant.constraint_correction(&q, pf, &(jc * dq));
     y.fixed_rows_mut::<4>(0).copy_from(&q);
     y.fixed_rows_mut::<4>(4).copy_from(&dq);
+    true
 }

@@ -55,6 +55,11 @@ pub struct Evaluation {
     pub grf: Option<Vector2<f64>>,
     /// Actuator output.
     pub actuators: ActuatorOutput,
+    /// Toe position (world, m).
+    pub toe: Vector3<f64>,
+    /// The normal force that decides liftoff (N), in stance: with the unsaturated command in
+    /// reference mode (as the original's event function), the applied one in physical mode.
+    pub liftoff_force: Option<f64>,
 }
 
 /// The dynamics of HOPPY for one mode: borrows the model, keeps nothing else.
@@ -175,17 +180,29 @@ impl<'a> Plant<'a> {
     ) -> Evaluation {
         let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
         let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
+        let pf = phase.foothold();
+        let terms = self.model.step_terms(&q, &dq, pf.as_ref());
         let act = self.actuate(cmd, [dq[2], dq[3]]);
         let (tau, power) = self.generalized_forces(&q, &dq, &act, ext);
-        let rhs = tau - self.model.bias(&q, &dq);
-        let a = self.inertia(&q);
-        let (ddq, grf) = match phase.foothold() {
-            None => (solve_spd(&a, &rhs), None),
-            Some(pf) => {
-                let jc = self.model.contact_jacobian(&q, &pf);
-                let jdq = self.model.contact_jdot_dq(&q, &dq, &pf);
-                let (ddq, f) = solve_constrained(&a, &jc, &rhs, &jdq);
-                (ddq, Some(f))
+        let rhs = tau - terms.bias;
+        let a = terms.mass_matrix + self.model.rotor_inertia();
+        let (ddq, grf, liftoff_force) = match terms.contact {
+            None => (solve_spd(&a, &rhs), None, None),
+            Some(c) => {
+                let solver = ConstrainedSolver::new(&a, &c.jacobian);
+                let (ddq, f) = solver.solve(&rhs, &c.jdot_dq);
+                let lift = if self.params.mode == FidelityMode::Reference
+                    && act.torque != act.torque_unsaturated
+                {
+                    // Only the actuated joints' torques differ.
+                    let mut r2 = rhs;
+                    r2[2] += act.torque_unsaturated[0] - act.torque[0];
+                    r2[3] += act.torque_unsaturated[1] - act.torque[1];
+                    solver.solve(&r2, &c.jdot_dq).1[1]
+                } else {
+                    f[1]
+                };
+                (ddq, Some(f), Some(lift))
             }
         };
         let mut dy = StateVector::zeros();
@@ -198,32 +215,9 @@ impl<'a> Plant<'a> {
             dy,
             grf,
             actuators: act,
+            toe: terms.toe_position,
+            liftoff_force,
         }
-    }
-
-    /// The normal force that decides liftoff (N), in stance. Reference mode evaluates it with the
-    /// unsaturated command, as the original simulator's event function does; physical mode with
-    /// what the actuators really apply.
-    pub fn liftoff_normal_force(
-        &self,
-        y: &StateVector,
-        phase: &Phase,
-        cmd: &Command,
-        ext: &Vector3<f64>,
-    ) -> Option<f64> {
-        let pf = phase.foothold()?;
-        let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
-        let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
-        let mut act = self.actuate(cmd, [dq[2], dq[3]]);
-        if self.params.mode == FidelityMode::Reference {
-            act.torque = act.torque_unsaturated;
-        }
-        let (tau, _) = self.generalized_forces(&q, &dq, &act, ext);
-        let rhs = tau - self.model.bias(&q, &dq);
-        let jc = self.model.contact_jacobian(&q, &pf);
-        let jdq = self.model.contact_jdot_dq(&q, &dq, &pf);
-        let (_, f) = solve_constrained(&self.inertia(&q), &jc, &rhs, &jdq);
-        Some(f[1])
     }
 
     /// Inelastic impact at touchdown with foothold `pf` (spec section 4): returns the post-impact
@@ -309,24 +303,51 @@ fn solve_spd(a: &Matrix4<f64>, b: &Vector4<f64>) -> Vector4<f64> {
 }
 
 /// Solves `[A -J^T; J 0][x; f] = [r; -c]` by the Schur complement: `x = A^-1 (r + J^T f)`,
-/// `f = -(J A^-1 J^T)^-1 (J A^-1 r + c)`. Singular systems give NaN, which the integrator
-/// rejects.
+/// `f = -(J A^-1 J^T)^-1 (J A^-1 r + c)`; the factorisation is kept for several right-hand
+/// sides. Singular systems give NaN, which the integrator rejects.
+struct ConstrainedSolver {
+    chol: Option<nalgebra::Cholesky<f64, nalgebra::Const<4>>>,
+    j: Matrix2x4<f64>,
+    ainv_jt: nalgebra::Matrix4x2<f64>,
+    s_inv: Option<Matrix2<f64>>,
+}
+
+impl ConstrainedSolver {
+    fn new(a: &Matrix4<f64>, j: &Matrix2x4<f64>) -> Self {
+        let chol = a.cholesky();
+        let (ainv_jt, s_inv) = match &chol {
+            Some(c) => {
+                let ainv_jt = c.solve(&j.transpose());
+                let s: Matrix2<f64> = j * ainv_jt;
+                (ainv_jt, s.try_inverse())
+            }
+            None => (nalgebra::Matrix4x2::zeros(), None),
+        };
+        Self {
+            chol,
+            j: *j,
+            ainv_jt,
+            s_inv,
+        }
+    }
+
+    fn solve(&self, r: &Vector4<f64>, c: &Vector2<f64>) -> (Vector4<f64>, Vector2<f64>) {
+        match (&self.chol, &self.s_inv) {
+            (Some(chol), Some(s_inv)) => {
+                let ainv_r = chol.solve(r);
+                let f = -(s_inv * (self.j * ainv_r + c));
+                (ainv_r + self.ainv_jt * f, f)
+            }
+            _ => (Vector4::repeat(f64::NAN), Vector2::repeat(f64::NAN)),
+        }
+    }
+}
+
 fn solve_constrained(
     a: &Matrix4<f64>,
     j: &Matrix2x4<f64>,
     r: &Vector4<f64>,
     c: &Vector2<f64>,
 ) -> (Vector4<f64>, Vector2<f64>) {
-    let nan = (Vector4::repeat(f64::NAN), Vector2::repeat(f64::NAN));
-    let Some(chol) = a.cholesky() else {
-        return nan;
-    };
-    let ainv_r = chol.solve(r);
-    let ainv_jt = chol.solve(&j.transpose());
-    let s: Matrix2<f64> = j * ainv_jt;
-    let Some(s_inv) = s.try_inverse() else {
-        return nan;
-    };
-    let f = -(s_inv * (j * ainv_r + c));
-    (ainv_r + ainv_jt * f, f)
+    ConstrainedSolver::new(a, j).solve(r, c)
 }

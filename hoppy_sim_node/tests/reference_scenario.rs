@@ -57,21 +57,34 @@ fn fifteen_hops_complete_with_a_periodic_gait() {
     assert!(speeds.iter().all(|v| v.signum() == speeds[0].signum()));
 }
 
-#[test]
-fn energy_balance_holds_over_the_whole_run() {
+fn energy_balance(mode: FidelityMode) -> (f64, hoppy_sim_node::Energy) {
     let m = common::model();
-    let engine = Engine::new(m, SimParams::default(), Scenario::default()).expect("engine");
-    let start = engine.initial_state();
-    let e0 = engine.mechanical_energy(&start);
-    let r = common::run_reference(SimParams::default(), Scenario::default(), &mut ());
+    let params = SimParams {
+        mode,
+        ..SimParams::default()
+    };
+    let engine = Engine::new(m, params.clone(), Scenario::default()).expect("engine");
+    let e0 = engine.mechanical_energy(&engine.initial_state());
+    let r = common::run_reference(params, Scenario::default(), &mut ());
     let e1 = engine.mechanical_energy(&r.final_state);
     let flows = r.final_state.energy();
-    let predicted = flows.net_mechanical();
-    let err = (e1 - e0) - predicted;
-    // The motors and spring do joules of work over 15 hops; the books must balance to
-    // integration accuracy.
+    ((e1 - e0) - flows.net_mechanical(), flows)
+}
+
+#[test]
+fn energy_balance_holds_over_the_whole_run() {
+    // Reference mode: the impact map ignores the rotors (as the original), so the rotors' share
+    // of kinetic energy can jump up at an impact: "impact loss" may be negative, but the books
+    // must still balance to integration accuracy.
+    let (err, flows) = energy_balance(FidelityMode::Reference);
     assert!(flows.actuator_work.abs() > 1.0, "{flows:?}");
+    assert!(flows.back_emf_loss > 1.0, "{flows:?}");
+    assert!(flows.impact_loss.abs() > 0.1, "{flows:?}");
+    assert!(err.abs() < 1e-5, "energy balance off by {err} J: {flows:?}");
+    // Physical mode: the impact includes the rotors, so it can only dissipate.
+    let (err, flows) = energy_balance(FidelityMode::Physical);
     assert!(flows.impact_loss > 0.1, "{flows:?}");
+    assert_eq!(flows.back_emf_loss, 0.0);
     assert!(err.abs() < 1e-5, "energy balance off by {err} J: {flows:?}");
 }
 
