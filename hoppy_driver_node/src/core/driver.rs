@@ -2,7 +2,7 @@
 
 use super::contact::{ContactDetector, ContactEvent};
 use super::diagnostics::{Diagnostics, FaultCounters, LinkState, RateMeter, RttStats, ZeroReason};
-use super::joints::{counts_to_rad, Calibration, ClockUnwrapper, FilteredDerivative};
+use super::joints::{counts_to_rad, Calibration, ClockUnwrapper, JointVelocity};
 use super::params::{ms_to_ns, CalibrationMode, DriverParams};
 use crate::protocol::{status, Command, DecoderStats, DeviceInfo, EStop, Frame, Hello, Payload};
 use crate::protocol::{Sensor, PROTOCOL_VERSION};
@@ -57,7 +57,7 @@ pub struct DriverCore {
     device: Option<DeviceInfo>,
     calibration: Option<Calibration>,
     startup_capture_pending: bool,
-    velocity: [FilteredDerivative; 2],
+    velocity: [JointVelocity; 2],
     clock: ClockUnwrapper,
     last_mcu: Option<(u32, u64)>,
     last_counts: Option<[i32; 2]>,
@@ -102,7 +102,10 @@ impl DriverCore {
             }),
             _ => None,
         };
-        let lambda = params.joints.velocity_lambda;
+        let velocity = [
+            params.joints.velocity_filter(),
+            params.joints.velocity_filter(),
+        ];
         Ok(Self {
             startup_capture_pending: params.joints.calibration == CalibrationMode::AtStartup,
             contact: ContactDetector::new(params.contact),
@@ -112,7 +115,7 @@ impl DriverCore {
             last_hello_ns: 0,
             device: None,
             calibration,
-            velocity: [FilteredDerivative::new(lambda); 2],
+            velocity,
             clock: ClockUnwrapper::default(),
             last_mcu: None,
             last_counts: None,
@@ -333,7 +336,7 @@ impl DriverCore {
             knee_zero_counts: counts[1],
         };
         self.calibration = Some(cal);
-        self.velocity.iter_mut().for_each(FilteredDerivative::reset);
+        self.velocity.iter_mut().for_each(JointVelocity::reset);
         info!(?cal, "encoders calibrated");
         self.update_zero_reason(now_ns);
         Ok(cal)
@@ -538,7 +541,7 @@ impl DriverCore {
         self.device = Some(info);
         self.link = LinkState::Streaming;
         self.last_sensor_ns = Some(now_ns);
-        self.velocity.iter_mut().for_each(FilteredDerivative::reset);
+        self.velocity.iter_mut().for_each(JointVelocity::reset);
         if self.estop {
             self.events
                 .push(CoreEvent::Send(Payload::EStop(EStop { engage: 1 })));
@@ -555,7 +558,7 @@ impl DriverCore {
         self.disable("mcu reset");
         self.clock.reset();
         self.last_mcu = None;
-        self.velocity.iter_mut().for_each(FilteredDerivative::reset);
+        self.velocity.iter_mut().for_each(JointVelocity::reset);
     }
 
     fn on_sensor(&mut self, now_ns: u64, s: &Sensor) {
@@ -564,7 +567,7 @@ impl DriverCore {
             LinkState::Stalled => {
                 info!("sensor stream resumed");
                 self.link = LinkState::Streaming;
-                self.velocity.iter_mut().for_each(FilteredDerivative::reset);
+                self.velocity.iter_mut().for_each(JointVelocity::reset);
             }
             // Before the handshake the counts per revolution are unconfirmed: ignore.
             LinkState::Handshaking | LinkState::Disconnected => return,

@@ -2,61 +2,66 @@
 //! clock unwrapping.
 
 use super::params::JointParams;
-use std::f64::consts::TAU;
+use hoppy_description::{Encoder, FilteredDerivative};
 
-/// The paper's filtered derivative `lambda s / (s + lambda)`, discretised with the Tustin
-/// transform at the actual sample interval (taken from the microcontroller's timestamps, so
-/// a lost frame widens `dt` instead of corrupting the estimate).
-///
-/// Kept local until `hoppy_description` publishes its `FilteredDerivative`.
+/// Gaps longer than this many sample periods restart the velocity filter.
+const MAX_GAP_PERIODS: f64 = 50.0;
+
+/// The paper's filtered derivative `lambda s / (s + lambda)` (the shared
+/// [`hoppy_description::FilteredDerivative`], fixed period T) fed from samples whose
+/// spacing comes from the microcontroller's timestamps: a gap of n periods (lost frames) is
+/// bridged by n linearly interpolated samples, so the estimate neither spikes nor lags a
+/// period; a gap longer than 50 periods restarts the filter.
 #[derive(Debug, Clone, Copy)]
-pub struct FilteredDerivative {
-    lambda: f64,
-    prev_x: Option<f64>,
-    y: f64,
+pub struct JointVelocity {
+    filter: FilteredDerivative,
+    prev: Option<f64>,
 }
 
-impl FilteredDerivative {
-    /// Filter with bandwidth `lambda` (rad/s).
-    pub fn new(lambda: f64) -> Self {
-        Self {
-            lambda,
-            prev_x: None,
-            y: 0.0,
-        }
+impl JointVelocity {
+    /// Wraps a filter (its sample period is the nominal sensor period).
+    pub fn new(filter: FilteredDerivative) -> Self {
+        Self { filter, prev: None }
     }
 
-    /// Feeds sample `x` taken `dt_s` after the previous one; returns the derivative estimate.
-    /// The first sample (and any `dt_s <= 0`) only initialises the filter.
+    /// Feeds angle `x` taken `dt_s` after the previous one; returns the velocity estimate.
     ///
     /// # Examples
     /// ```
-    /// # use hoppy_driver_node::core::FilteredDerivative;
-    /// let mut d = FilteredDerivative::new(10.0);
-    /// let mut v = 0.0;
-    /// for k in 0..5000 {
-    ///     v = d.update(2.0 * k as f64 * 1e-3, 1e-3); // a 2 rad/s ramp
+    /// # use hoppy_driver_node::core::JointVelocity;
+    /// # use hoppy_description::{Discretization, FilteredDerivative};
+    /// let f = FilteredDerivative::new(10.0, 1e-3, Discretization::Tustin).unwrap();
+    /// let mut v = JointVelocity::new(f);
+    /// let mut w = 0.0;
+    /// for k in (0..5000).step_by(2) {
+    ///     w = v.update(2.0 * k as f64 * 1e-3, 2e-3); // every other sample lost
     /// }
-    /// assert!((v - 2.0).abs() < 1e-9);
+    /// assert!((w - 2.0).abs() < 1e-9);
     /// ```
     pub fn update(&mut self, x: f64, dt_s: f64) -> f64 {
-        match self.prev_x {
-            Some(px) if dt_s > 0.0 && dt_s.is_finite() => {
-                let lt = self.lambda * dt_s;
-                let a = (2.0 - lt) / (2.0 + lt);
-                let b = 2.0 * self.lambda / (2.0 + lt);
-                self.y = a * self.y + b * (x - px);
+        let period = self.filter.sample_period();
+        let n = (dt_s / period).round();
+        match self.prev {
+            Some(p) if n <= MAX_GAP_PERIODS => {
+                let n = n.max(1.0) as u32;
+                for i in 1..=n {
+                    self.filter
+                        .update(p + (x - p) * f64::from(i) / f64::from(n));
+                }
             }
-            _ => {}
+            _ => {
+                self.filter.reset();
+                self.filter.update(x);
+            }
         }
-        self.prev_x = Some(x);
-        self.y
+        self.prev = Some(x);
+        self.filter.value()
     }
 
     /// Forgets the history (next sample re-initialises, velocity 0).
     pub fn reset(&mut self) {
-        self.prev_x = None;
-        self.y = 0.0;
+        self.prev = None;
+        self.filter.reset();
     }
 }
 
@@ -69,7 +74,8 @@ pub struct Calibration {
     pub knee_zero_counts: i32,
 }
 
-/// Joint angles [hip, knee] in rad from counts, given a calibration.
+/// Joint angles [hip, knee] in rad from counts, given a calibration: the pose angle plus
+/// the shared [`Encoder`] conversion of the counts relative to the pose.
 ///
 /// # Examples
 /// ```
@@ -82,11 +88,19 @@ pub struct Calibration {
 /// assert!((q[1] - (p.knee_pose_rad - std::f64::consts::TAU * 806.0 / 806.4)).abs() < 1e-12);
 /// ```
 pub fn counts_to_rad(p: &JointParams, cal: &Calibration, counts: [i32; 2]) -> [f64; 2] {
-    let dh = i64::from(counts[0]) - i64::from(cal.hip_zero_counts);
-    let dk = i64::from(counts[1]) - i64::from(cal.knee_zero_counts);
+    let hip = Encoder {
+        counts_per_joint_rev: p.hip_counts_per_rev,
+        zero_offset_counts: i64::from(cal.hip_zero_counts),
+        direction: p.hip_direction,
+    };
+    let knee = Encoder {
+        counts_per_joint_rev: p.knee_counts_per_rev,
+        zero_offset_counts: i64::from(cal.knee_zero_counts),
+        direction: p.knee_direction,
+    };
     [
-        p.hip_pose_rad + TAU * dh as f64 / p.hip_counts_per_rev,
-        p.knee_pose_rad + TAU * dk as f64 / p.knee_counts_per_rev,
+        p.hip_pose_rad + hip.to_radians(i64::from(counts[0])),
+        p.knee_pose_rad + knee.to_radians(i64::from(counts[1])),
     ]
 }
 
@@ -121,38 +135,50 @@ impl ClockUnwrapper {
 mod tests {
     use super::*;
 
-    #[test]
-    fn filter_step_response_matches_first_order_decay() {
-        // Position step of 1 rad at k = 1: the continuous response of lambda s/(s+lambda)
-        // to a step is lambda e^(-lambda t); Tustin keeps the decay ratio per sample.
-        let lambda = 10.0;
-        let dt = 1e-3;
-        let mut d = FilteredDerivative::new(lambda);
-        d.update(0.0, dt);
-        let y0 = d.update(1.0, dt);
-        let y1 = d.update(1.0, dt);
-        let ratio = (2.0 - lambda * dt) / (2.0 + lambda * dt);
-        assert!((y0 - 2.0 * lambda / (2.0 + lambda * dt)).abs() < 1e-12);
-        assert!((y1 / y0 - ratio).abs() < 1e-12);
-        assert!((ratio - (-lambda * dt).exp()).abs() < 1e-6);
+    fn velocity() -> JointVelocity {
+        JointVelocity::new(
+            FilteredDerivative::new(10.0, 1e-3, hoppy_description::Discretization::Tustin).unwrap(),
+        )
     }
 
     #[test]
-    fn filter_handles_a_missing_sample() {
-        // A ramp sampled with one 2 ms gap converges to the same slope as without it.
-        let mut a = FilteredDerivative::new(10.0);
-        let mut b = FilteredDerivative::new(10.0);
-        let mut t_b = 0.0;
-        let (mut va, mut vb) = (0.0, 0.0);
-        for k in 0..3000 {
-            let t = k as f64 * 1e-3;
-            va = a.update(3.0 * t, 1e-3);
-            if k != 100 {
-                vb = b.update(3.0 * t, t - t_b);
-                t_b = t;
+    fn a_lost_sample_is_bridged_like_the_uninterrupted_stream() {
+        // A 3 rad/s ramp with one sample missing gives, from the next sample on, exactly the
+        // estimate of the full stream (the bridge interpolates the ramp exactly).
+        let mut a = velocity();
+        let mut b = velocity();
+        for k in 0..300 {
+            let x = 3.0 * k as f64 * 1e-3;
+            let va = a.update(x, 1e-3);
+            if k == 100 {
+                continue;
             }
+            let vb = b.update(x, if k == 101 { 2e-3 } else { 1e-3 });
+            assert!((va - vb).abs() < 1e-12, "k={k}: {va} vs {vb}");
         }
-        assert!((va - 3.0).abs() < 1e-6 && (vb - 3.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn a_long_gap_restarts_the_filter() {
+        let mut v = velocity();
+        v.update(0.0, 1e-3);
+        v.update(0.01, 1e-3);
+        assert!(v.update(0.02, 1e-3) > 0.0);
+        assert_eq!(v.update(5.0, 0.2), 0.0);
+    }
+
+    #[test]
+    fn encoder_direction_flips_the_angle() {
+        let mut p = JointParams::default();
+        let cal = Calibration {
+            hip_zero_counts: 0,
+            knee_zero_counts: 0,
+        };
+        let q = counts_to_rad(&p, &cal, [100, 100]);
+        p.hip_direction = -1;
+        let r = counts_to_rad(&p, &cal, [100, 100]);
+        assert!((r[0] - p.hip_pose_rad + (q[0] - p.hip_pose_rad)).abs() < 1e-12);
+        assert_eq!(r[1], q[1]);
     }
 
     #[test]

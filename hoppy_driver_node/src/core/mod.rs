@@ -11,7 +11,7 @@ mod params;
 pub use contact::{ContactDetector, ContactEvent};
 pub use diagnostics::{Diagnostics, FaultCounters, LinkState, RateMeter, RttStats, ZeroReason};
 pub use driver::{CoreEvent, DriverCore, SensorSample};
-pub use joints::{counts_to_rad, Calibration, ClockUnwrapper, FilteredDerivative};
+pub use joints::{counts_to_rad, Calibration, ClockUnwrapper, JointVelocity};
 pub use params::{
     CalibrationMode, ContactParams, ContactSource, DriverParams, JointParams, LinkParams,
     SafetyParams,

@@ -1,7 +1,9 @@
 //! Driver parameters, one struct per concern (style rule 4). Defaults mirror HOPPY_MODEL.md
 //! sections 3 and 6 and PROTOCOL.md.
 
+use super::joints::JointVelocity;
 use crate::DriverError;
+use hoppy_description::{Actuator, Discretization, FilteredDerivative, HoppyParams};
 use serde::{Deserialize, Serialize};
 
 /// How the foot contact is sensed.
@@ -71,8 +73,14 @@ pub struct JointParams {
     pub hip_pose_rad: f64,
     /// Knee angle of the calibration pose, rad. Default -pi/2 (the nominal pose q4).
     pub knee_pose_rad: f64,
-    /// Filtered-derivative bandwidth lambda of `lambda s / (s + lambda)`, rad/s. Default 10.
+    /// +1 if hip counts increase with the angle, -1 otherwise. Default from the description.
+    pub hip_direction: i8,
+    /// +1 if knee counts increase with the angle, -1 otherwise. Default from the description.
+    pub knee_direction: i8,
+    /// Filtered-derivative cutoff lambda of `lambda s / (s + lambda)`, rad/s. Default 10.
     pub velocity_lambda: f64,
+    /// Filtered-derivative sample period T, s (the sensor period). Default 0.001.
+    pub velocity_period_s: f64,
     /// Hip soft limits [min, max], rad: no voltage pushing further past them.
     /// Default [-0.6, 2.4] (placeholder, measure on the robot).
     pub hip_limits_rad: [f64; 2],
@@ -87,26 +95,49 @@ pub struct JointParams {
 }
 
 impl Default for JointParams {
+    /// Spec values from `hoppy_description`'s packaged parameters, plus the driver's own
+    /// calibration pose and placeholder soft limits.
     fn default() -> Self {
+        let d = HoppyParams::default();
+        let hip = d.encoder(Actuator::Hip);
+        let knee = d.encoder(Actuator::Knee);
         Self {
-            hip_counts_per_rev: 753.2,
-            knee_counts_per_rev: 806.4,
+            hip_counts_per_rev: hip.counts_per_joint_rev,
+            knee_counts_per_rev: knee.counts_per_joint_rev,
             calibration: CalibrationMode::OnRequest,
             hip_zero_counts: 0,
             knee_zero_counts: 0,
             hip_pose_rad: std::f64::consts::FRAC_PI_3,
             knee_pose_rad: -std::f64::consts::FRAC_PI_2,
-            velocity_lambda: 10.0,
+            hip_direction: hip.direction,
+            knee_direction: knee.direction,
+            velocity_lambda: d.speed_filter.cutoff,
+            velocity_period_s: d.speed_filter.sample_period,
             hip_limits_rad: [-0.6, 2.4],
             knee_limits_rad: [-2.6, -0.15],
-            torque_constant: 0.0135,
-            hip_gear_ratio: 26.9,
-            knee_gear_ratio: 28.8,
+            torque_constant: d.motor.torque_constant,
+            hip_gear_ratio: d.actuator(Actuator::Hip).gear_ratio(),
+            knee_gear_ratio: d.actuator(Actuator::Knee).gear_ratio(),
         }
     }
 }
 
 impl JointParams {
+    /// A fresh velocity filter for one joint.
+    pub fn velocity_filter(&self) -> JointVelocity {
+        JointVelocity::new(
+            match FilteredDerivative::new(
+                self.velocity_lambda,
+                self.velocity_period_s,
+                Discretization::Tustin,
+            ) {
+                Ok(f) => f,
+                // validate() rejects these values; fall back to the spec filter.
+                Err(_) => HoppyParams::default().speed_filter(),
+            },
+        )
+    }
+
     /// Counts per revolution as the protocol carries them (x10, rounded).
     pub fn counts_per_rev_x10(&self) -> [u32; 2] {
         [
@@ -119,7 +150,7 @@ impl JointParams {
 /// Safety limits and timeouts.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SafetyParams {
-    /// Voltage clamp, V (the 12 V supply). Default 12.
+    /// Voltage clamp, V (the 12 V supply; description `driver.supply_voltage`). Default 12.
     pub max_volts: f64,
     /// A `/motor_voltage` command older than this drives zero volts, ms. Default 20.
     pub command_timeout_ms: f64,
@@ -136,7 +167,7 @@ pub struct SafetyParams {
 impl Default for SafetyParams {
     fn default() -> Self {
         Self {
-            max_volts: 12.0,
+            max_volts: HoppyParams::default().driver.supply_voltage,
             command_timeout_ms: 20.0,
             sensor_timeout_ms: 20.0,
             mcu_watchdog_ms: 50,
@@ -237,6 +268,12 @@ impl DriverParams {
             "must be finite",
         )?;
         check(pos(j.velocity_lambda), "velocity_lambda", "must be > 0")?;
+        check(pos(j.velocity_period_s), "velocity_period_s", "must be > 0")?;
+        check(
+            j.hip_direction.abs() == 1 && j.knee_direction.abs() == 1,
+            "direction",
+            "must be +1 or -1",
+        )?;
         for (name, lim) in [
             ("hip_limits_rad", j.hip_limits_rad),
             ("knee_limits_rad", j.knee_limits_rad),
@@ -308,4 +345,41 @@ impl DriverParams {
 /// Milliseconds (f64) to nanoseconds.
 pub(crate) fn ms_to_ns(ms: f64) -> u64 {
     (ms * 1e6).round().max(0.0) as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_spec_values() {
+        let j = JointParams::default();
+        assert!((j.hip_counts_per_rev - 753.2).abs() < 1e-9);
+        assert!((j.knee_counts_per_rev - 806.4).abs() < 1e-9);
+        assert_eq!(j.counts_per_rev_x10(), [7532, 8064]);
+        assert!(
+            (j.hip_gear_ratio - 26.9).abs() < 1e-12 && (j.knee_gear_ratio - 28.8).abs() < 1e-12
+        );
+        assert_eq!((j.velocity_lambda, j.velocity_period_s), (10.0, 0.001));
+        assert_eq!(SafetyParams::default().max_volts, 12.0);
+    }
+
+    #[test]
+    fn validate_rejects_bad_values() {
+        let bad: [fn(&mut DriverParams); 5] = [
+            |p| p.joints.hip_direction = 0,
+            |p| p.contact.threshold_off = p.contact.threshold_on,
+            |p| p.joints.knee_limits_rad = [0.0, -1.0],
+            |p| p.link.reconnect_min_ms = p.link.reconnect_max_ms + 1,
+            |p| p.safety.command_timeout_ms = f64::NAN,
+        ];
+        for f in bad {
+            let mut p = DriverParams::default();
+            f(&mut p);
+            assert!(matches!(
+                p.validate(),
+                Err(DriverError::InvalidParam { .. })
+            ));
+        }
+    }
 }

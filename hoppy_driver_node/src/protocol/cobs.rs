@@ -10,7 +10,8 @@ use crate::DriverError;
 /// # use hoppy_driver_node::protocol::cobs::max_encoded_len;
 /// assert_eq!(max_encoded_len(0), 1);
 /// assert_eq!(max_encoded_len(32), 33);
-/// assert_eq!(max_encoded_len(254), 255);
+/// assert_eq!(max_encoded_len(253), 254);
+/// assert_eq!(max_encoded_len(254), 256); // a full 0xFF block, then an empty one
 /// assert_eq!(max_encoded_len(255), 257);
 /// ```
 pub const fn max_encoded_len(n: usize) -> usize {
