@@ -1,0 +1,414 @@
+//! Round-trip latency bench: a 1 kHz ping-pong of a 4-joint `JointState` between two of our
+//! processes, next to a raw UDP ping-pong, Cyclone DDS's own `ddsperf` and our node against a
+//! Python cyclonedds pong, all measured in the same run. Run inside the network namespace:
+//!
+//! ```sh
+//! scripts/netns target/release/examples/ping_pong bench --count 5000
+//! ```
+//!
+//! Subcommands: `bench` (everything, prints a table), `ping` / `pong` (our DDS nodes; `ping`
+//! talks to whatever pong runs), `udp-ping` / `udp-pong`.
+
+use std::io::{BufRead, BufReader};
+use std::net::UdpSocket;
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context as _};
+use clap::{Parser, Subcommand};
+use hoppy_ros::msgs::builtin_interfaces::Time;
+use hoppy_ros::msgs::sensor_msgs::JointState;
+use hoppy_ros::msgs::std_msgs::Header;
+use hoppy_ros::{qos, NodeBuilder};
+
+#[derive(Parser, Debug)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand, Debug, Clone)]
+enum Cmd {
+    /// Run every pair and print a table.
+    Bench(PingArgs),
+    /// Our DDS ping (needs a pong on /ping -> /pong).
+    Ping(PingArgs),
+    /// Our DDS pong: echoes /ping to /pong.
+    Pong {
+        /// Exit after this many seconds.
+        #[arg(long, default_value_t = 120.0)]
+        duration: f64,
+    },
+    /// Raw UDP ping.
+    UdpPing(PingArgs),
+    /// Raw UDP pong.
+    UdpPong {
+        /// Exit after this many seconds.
+        #[arg(long, default_value_t = 120.0)]
+        duration: f64,
+    },
+}
+
+#[derive(clap::Args, Debug, Clone)]
+struct PingArgs {
+    /// Pings per second.
+    #[arg(long, default_value_t = 1000.0)]
+    rate: f64,
+    /// Measured round trips (after warm-up).
+    #[arg(long, default_value_t = 5000)]
+    count: usize,
+    /// Round trips discarded first.
+    #[arg(long, default_value_t = 200)]
+    warmup: usize,
+}
+
+const UDP_PORT: u16 = 47_811;
+
+#[derive(Debug, Clone)]
+struct Stats {
+    n: usize,
+    lost: usize,
+    p50: f64,
+    p90: f64,
+    p99: f64,
+    max: f64,
+}
+
+impl Stats {
+    fn from(mut rtt_us: Vec<f64>, lost: usize) -> Stats {
+        rtt_us.sort_by(f64::total_cmp);
+        let q = |p: f64| {
+            if rtt_us.is_empty() {
+                f64::NAN
+            } else {
+                rtt_us[((rtt_us.len() - 1) as f64 * p).round() as usize]
+            }
+        };
+        Stats {
+            n: rtt_us.len(),
+            lost,
+            p50: q(0.5),
+            p90: q(0.9),
+            p99: q(0.99),
+            max: rtt_us.last().copied().unwrap_or(f64::NAN),
+        }
+    }
+
+    fn line(&self, name: &str) -> String {
+        format!(
+            "STATS {name} n={} lost={} p50={:.1} p90={:.1} p99={:.1} max={:.1}",
+            self.n, self.lost, self.p50, self.p90, self.p99, self.max
+        )
+    }
+}
+
+fn pace(next: &mut Instant, period: Duration) {
+    *next += period;
+    let now = Instant::now();
+    if *next > now {
+        std::thread::sleep(*next - now);
+    } else {
+        *next = now;
+    }
+}
+
+fn joint_state(seq: u64) -> JointState {
+    JointState {
+        header: Header::new(Time::from_nanos(seq as i64), ""),
+        name: ["boom_yaw_joint", "boom_pitch_joint", "hip_joint", "knee_joint"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        position: vec![0.1, 0.2, 0.3, 0.4],
+        velocity: vec![0.0; 4],
+        effort: vec![0.0; 4],
+    }
+}
+
+fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
+    let mut node = NodeBuilder::new("hoppy_ping").logging(false).build()?;
+    let ping = node.publisher::<JointState>("/ping", qos::SENSOR_STREAM)?;
+    let pong = node.subscription::<JointState>("/pong", qos::SENSOR_STREAM)?;
+    // Discovery: ping every 20 ms until the first answer.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        ping.publish(joint_state(u64::MAX))?;
+        if pong.wait(Duration::from_millis(20))?.is_some() {
+            break;
+        }
+        if Instant::now() > deadline {
+            bail!("no pong within 30 s");
+        }
+    }
+    while pong.take()?.is_some() {}
+    let period = Duration::from_secs_f64(1.0 / a.rate);
+    let mut rtts = Vec::with_capacity(a.count);
+    let mut lost = 0;
+    let mut next = Instant::now();
+    for seq in 0..(a.warmup + a.count) as u64 {
+        let t0 = Instant::now();
+        ping.publish(joint_state(seq))?;
+        let mut got = false;
+        let wait_until = t0 + Duration::from_millis(100);
+        while let Some(m) = pong.wait(wait_until.saturating_duration_since(Instant::now()))? {
+            if m.header.stamp.to_nanos() == seq as i64 {
+                got = true;
+                break;
+            }
+        }
+        let rtt = t0.elapsed().as_secs_f64() * 1e6;
+        if seq as usize >= a.warmup {
+            if got {
+                rtts.push(rtt);
+            } else {
+                lost += 1;
+            }
+        }
+        pace(&mut next, period);
+    }
+    Ok(Stats::from(rtts, lost))
+}
+
+fn dds_pong(duration: f64) -> anyhow::Result<()> {
+    let mut node = NodeBuilder::new("hoppy_pong").logging(false).build()?;
+    let ping = node.subscription::<JointState>("/ping", qos::SENSOR_STREAM)?;
+    let pong = node.publisher::<JointState>("/pong", qos::SENSOR_STREAM)?;
+    println!("READY");
+    let end = Instant::now() + Duration::from_secs_f64(duration);
+    while Instant::now() < end && !node.shutdown_requested() {
+        if let Some(m) = ping.wait(Duration::from_millis(200))? {
+            pong.publish(m)?;
+        }
+    }
+    Ok(())
+}
+
+fn udp_ping(a: &PingArgs) -> anyhow::Result<Stats> {
+    let sock = UdpSocket::bind("127.0.0.1:0")?;
+    sock.connect(("127.0.0.1", UDP_PORT))?;
+    sock.set_read_timeout(Some(Duration::from_millis(100)))?;
+    let mut buf = [0u8; 256];
+    let payload = [0u8; 120]; // about a JointState in CDR
+    let period = Duration::from_secs_f64(1.0 / a.rate);
+    let mut rtts = Vec::with_capacity(a.count);
+    let mut lost = 0;
+    let mut next = Instant::now();
+    for seq in 0..(a.warmup + a.count) as u64 {
+        let mut msg = payload;
+        msg[..8].copy_from_slice(&seq.to_le_bytes());
+        let t0 = Instant::now();
+        sock.send(&msg)?;
+        let mut got = false;
+        while let Ok(n) = sock.recv(&mut buf) {
+            if n >= 8 && buf[..8] == seq.to_le_bytes() {
+                got = true;
+                break;
+            }
+        }
+        let rtt = t0.elapsed().as_secs_f64() * 1e6;
+        if seq as usize >= a.warmup {
+            if got {
+                rtts.push(rtt);
+            } else {
+                lost += 1;
+            }
+        }
+        pace(&mut next, period);
+    }
+    Ok(Stats::from(rtts, lost))
+}
+
+fn udp_pong(duration: f64) -> anyhow::Result<()> {
+    let sock = UdpSocket::bind(("127.0.0.1", UDP_PORT))?;
+    sock.set_read_timeout(Some(Duration::from_millis(200)))?;
+    println!("READY");
+    let end = Instant::now() + Duration::from_secs_f64(duration);
+    let mut buf = [0u8; 2048];
+    while Instant::now() < end {
+        if let Ok((n, from)) = sock.recv_from(&mut buf) {
+            sock.send_to(&buf[..n], from)?;
+        }
+    }
+    Ok(())
+}
+
+struct Peer(Child);
+
+impl Drop for Peer {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn spawn_ready(mut cmd: Command) -> anyhow::Result<Peer> {
+    let mut child = cmd
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .with_context(|| format!("starting {cmd:?}"))?;
+    let out = child.stdout.take().context("no stdout")?;
+    let mut lines = BufReader::new(out).lines();
+    loop {
+        match lines.next() {
+            Some(Ok(l)) if l.starts_with("READY") => break,
+            Some(Ok(_)) => {}
+            _ => bail!("{cmd:?} ended before READY"),
+        }
+    }
+    // Keep draining stdout so the child never blocks on a full pipe.
+    std::thread::spawn(move || for _ in lines {});
+    Ok(Peer(child))
+}
+
+/// Runs `ddsperf` ping/pong at the rate for the same time; returns its reported stats.
+fn ddsperf(a: &PingArgs) -> anyhow::Result<Option<Stats>> {
+    if Command::new("ddsperf").arg("help").output().is_err() {
+        return Ok(None);
+    }
+    let secs = ((a.count + a.warmup) as f64 / a.rate).ceil().max(3.0) as u64 + 2;
+    let _pong = {
+        let mut c = Command::new("ddsperf");
+        c.args(["-D", &(secs + 5).to_string(), "pong"]);
+        Peer(c.stdout(Stdio::null()).stderr(Stdio::null()).spawn()?)
+    };
+    let rate = format!("{}Hz", a.rate as u64);
+    let out = Command::new("ddsperf")
+        .args(["-D", &secs.to_string(), "ping", &rate])
+        .output()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    // Lines like: "  3.002  12345  1000 mean 45.123us min 30.1us 50% 41.2us 90% ... 99% 80.2us max 110us cnt 1000"
+    let mut all = Vec::new();
+    for line in text.lines().filter(|l| l.contains(" mean ") && l.contains("99%")) {
+        let num = |key: &str| -> Option<f64> {
+            let rest = line.split(key).nth(1)?;
+            let tok = rest.split_whitespace().next()?;
+            let (v, unit) = tok.split_at(tok.find(|c: char| c.is_ascii_alphabetic())?);
+            let v: f64 = v.parse().ok()?;
+            Some(match unit {
+                "ns" => v / 1000.0,
+                "ms" => v * 1000.0,
+                "s" => v * 1e6,
+                _ => v,
+            })
+        };
+        if let (Some(p50), Some(p90), Some(p99), Some(max)) =
+            (num("50% "), num("90% "), num("99% "), num("max "))
+        {
+            all.push((p50, p90, p99, max));
+        }
+    }
+    if all.is_empty() {
+        eprintln!("ddsperf printed no latency lines:\n{text}");
+        return Ok(None);
+    }
+    // ddsperf reports per second; skip the first (warm-up) second, take medians of the
+    // percentiles and the overall max.
+    let body = if all.len() > 2 { &all[1..] } else { &all[..] };
+    let med = |f: fn(&(f64, f64, f64, f64)) -> f64| {
+        let mut v: Vec<f64> = body.iter().map(f).collect();
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    Ok(Some(Stats {
+        n: body.len(),
+        lost: 0,
+        p50: med(|x| x.0),
+        p90: med(|x| x.1),
+        p99: med(|x| x.2),
+        max: body.iter().map(|x| x.3).fold(0.0, f64::max),
+    }))
+}
+
+fn python_peer() -> Option<(PathBuf, PathBuf)> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let root = std::fs::canonicalize(&root).unwrap_or(root);
+    let py = std::env::var_os("HOPPY_PYTHON")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| root.join(".venv/bin/python"));
+    let script = root.join("tests/python/ros_pong.py");
+    (py.is_file() && script.is_file()).then_some((py, script))
+}
+
+fn bench(a: &PingArgs) -> anyhow::Result<()> {
+    let me = std::env::current_exe()?;
+    let mut rows: Vec<(String, Stats)> = Vec::new();
+
+    let udp = {
+        let _p = spawn_ready({
+            let mut c = Command::new(&me);
+            c.arg("udp-pong");
+            c
+        })?;
+        udp_ping(a)?
+    };
+    println!("{}", udp.line("udp"));
+    rows.push(("raw UDP (Rust, blocking sockets)".into(), udp.clone()));
+
+    let ours = {
+        let _p = spawn_ready({
+            let mut c = Command::new(&me);
+            c.arg("pong");
+            c
+        })?;
+        dds_ping(a)?
+    };
+    println!("{}", ours.line("hoppy_ros"));
+    rows.push(("hoppy_ros <-> hoppy_ros (RustDDS)".into(), ours.clone()));
+
+    if let Some((py, script)) = python_peer() {
+        let _p = spawn_ready({
+            let mut c = Command::new(py);
+            c.arg(script);
+            c
+        })?;
+        let s = dds_ping(a)?;
+        println!("{}", s.line("hoppy_ros-cyclone_py"));
+        rows.push(("hoppy_ros <-> Cyclone DDS (Python pong)".into(), s));
+    } else {
+        println!("SKIP python pong (no .venv or tests/python/ros_pong.py)");
+    }
+
+    match ddsperf(a)? {
+        Some(s) => {
+            println!("{}", s.line("ddsperf"));
+            rows.push(("Cyclone DDS ddsperf (C, per-second medians)".into(), s));
+        }
+        None => println!("SKIP ddsperf (install Debian cyclonedds-tools)"),
+    }
+
+    println!();
+    println!("| pair | n | lost | p50 (us) | p90 (us) | p99 (us) | max (us) |");
+    println!("|---|---|---|---|---|---|---|");
+    for (name, s) in &rows {
+        println!(
+            "| {name} | {} | {} | {:.0} | {:.0} | {:.0} | {:.0} |",
+            s.n, s.lost, s.p50, s.p90, s.p99, s.max
+        );
+    }
+    println!();
+    println!(
+        "RATIO hoppy_ros/udp p50 = {:.2}, p99 hoppy_ros = {:.0} us",
+        ours.p50 / udp.p50,
+        ours.p99
+    );
+    Ok(())
+}
+
+fn main() -> anyhow::Result<()> {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Bench(a) => bench(&a),
+        Cmd::Ping(a) => {
+            println!("{}", dds_ping(&a)?.line("hoppy_ros"));
+            Ok(())
+        }
+        Cmd::Pong { duration } => dds_pong(duration),
+        Cmd::UdpPing(a) => {
+            println!("{}", udp_ping(&a)?.line("udp"));
+            Ok(())
+        }
+        Cmd::UdpPong { duration } => udp_pong(duration),
+    }
+}
