@@ -1,1 +1,2 @@
 pub mod golden;
+pub mod rig;

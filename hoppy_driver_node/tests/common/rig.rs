@@ -1,0 +1,115 @@
+//! A driver + fake microcontroller rig over a real pseudo-terminal.
+
+use hoppy_driver_node::clock::{Clock, MonotonicClock};
+use hoppy_driver_node::core::{DriverCore, DriverParams, LinkState, SensorSample};
+use hoppy_driver_node::fake_mcu::FakeMcu;
+use hoppy_driver_node::link::DriverLink;
+use hoppy_driver_node::transport::SerialConnector;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// The rig: a fake MCU behind a symlink, the driver connected to the symlink.
+pub struct Rig {
+    pub mcu: FakeMcu,
+    pub link: DriverLink<SerialConnector>,
+    pub clock: MonotonicClock,
+    pub samples: Vec<SensorSample>,
+    _dir: TempDir,
+}
+
+/// A temp dir removed on drop.
+pub struct TempDir(pub PathBuf);
+
+impl TempDir {
+    pub fn new(tag: &str) -> Self {
+        let d = std::env::temp_dir().join(format!(
+            "hoppy_driver_{tag}_{}_{}",
+            std::process::id(),
+            Instant::now().elapsed().as_nanos()
+        ));
+        std::fs::create_dir_all(&d).unwrap();
+        Self(d)
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+pub fn params(port: &str) -> DriverParams {
+    let mut p = DriverParams::default();
+    p.link.port = port.to_string();
+    p
+}
+
+impl Rig {
+    pub fn new(tag: &str) -> Self {
+        Self::with_params(tag, |_| {})
+    }
+
+    pub fn with_params(tag: &str, f: impl FnOnce(&mut DriverParams)) -> Self {
+        let dir = TempDir::new(tag);
+        let link_path = dir.0.join("mcu");
+        let mcu = FakeMcu::open(Some(&link_path)).unwrap();
+        let mut p = params(&link_path.display().to_string());
+        f(&mut p);
+        let connector = SerialConnector {
+            path: p.link.port.clone(),
+            baud: p.link.baud,
+            read_timeout: Duration::from_millis(p.link.read_timeout_ms),
+        };
+        let core = DriverCore::new(p).unwrap();
+        Self {
+            mcu,
+            link: DriverLink::new(connector, core),
+            clock: MonotonicClock::new(),
+            samples: Vec::new(),
+            _dir: dir,
+        }
+    }
+
+    /// Steps the driver for `ms` milliseconds of wall time, calling `each` after every step.
+    pub fn run_ms(&mut self, ms: u64, mut each: impl FnMut(&mut DriverLink<SerialConnector>, u64)) {
+        let end = Instant::now() + Duration::from_millis(ms);
+        while Instant::now() < end {
+            let s = self.link.step(&self.clock);
+            self.samples.extend(s);
+            let now = self.clock.now_ns();
+            each(&mut self.link, now);
+            self.link.flush(&self.clock);
+        }
+    }
+
+    /// Steps until `cond` holds or `timeout_ms` passes; returns whether it held.
+    pub fn run_until(&mut self, timeout_ms: u64, mut cond: impl FnMut(&DriverLink<SerialConnector>) -> bool) -> bool {
+        let end = Instant::now() + Duration::from_millis(timeout_ms);
+        while Instant::now() < end {
+            let s = self.link.step(&self.clock);
+            self.samples.extend(s);
+            if cond(&self.link) {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// Streaming, calibrated, enabled.
+    pub fn ready(&mut self) {
+        assert!(
+            self.run_until(3000, |l| l.core().link() == LinkState::Streaming),
+            "no handshake: {:?}",
+            self.link.core().diagnostics(self.clock.now_ns())
+        );
+        self.run_ms(20, |_, _| {});
+        let now = self.clock.now_ns();
+        self.link.core_mut().calibrate(now).unwrap();
+        self.link.core_mut().set_enable(now, true).unwrap();
+        self.link.flush(&self.clock);
+    }
+
+    pub fn now(&self) -> u64 {
+        self.clock.now_ns()
+    }
+}
