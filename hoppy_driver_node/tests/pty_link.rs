@@ -26,7 +26,10 @@ fn handshake_then_commands_reach_the_motors() {
     let first = rig.samples[0];
     assert!(last.position[0] > first.position[0] && last.position[1] < first.position[1]);
     let diag = rig.link.core().diagnostics(rig.now());
-    assert!(diag.rtt_p50_us > 0.0 && rig.link.core().rtt().count() > 100, "{diag:?}");
+    assert!(
+        diag.rtt_p50_us > 0.0 && rig.link.core().rtt().count() > 100,
+        "{diag:?}"
+    );
     assert_eq!(diag.zero_reason, ZeroReason::Active);
 }
 
@@ -38,7 +41,11 @@ fn port_vanishes_and_comes_back() {
     rig.run_ms(50, |l, now| l.core_mut().set_command(now, [2.0, 2.0]));
     rig.mcu.inject(Fault::Disconnect(300));
     let lost = rig.run_until(1000, |l| l.core().counters().port_losses >= 1);
-    assert!(lost, "loss not detected: {:?}", rig.link.core().diagnostics(rig.now()));
+    assert!(
+        lost,
+        "loss not detected: {:?}",
+        rig.link.core().diagnostics(rig.now())
+    );
     assert!(!rig.link.core().enabled(), "a lost port disables");
     let back = rig.run_until(5000, |l| l.core().link() == LinkState::Streaming);
     assert!(back, "{:?}", rig.link.core().diagnostics(rig.now()));
@@ -51,7 +58,10 @@ fn port_vanishes_and_comes_back() {
     let st = rig.mcu.stats();
     assert_eq!(st.outputs, [0.0, 0.0]);
     let z = st.zero_latency_us.unwrap();
-    assert!(z <= 150_000, "zeroed {z} us after the disconnect (watchdog 50 ms)");
+    assert!(
+        z <= 150_000,
+        "zeroed {z} us after the disconnect (watchdog 50 ms)"
+    );
     // Re-enable and drive again.
     let now = rig.now();
     rig.link.core_mut().set_enable(now, true).unwrap();

@@ -205,7 +205,18 @@ impl DriverCore {
         match frame.payload {
             Payload::DeviceInfo(info) => self.on_device_info(now_ns, info),
             Payload::Sensor(s) => self.on_sensor(now_ns, &s),
-            Payload::Heartbeat(_) => {}
+            Payload::Heartbeat(h) => {
+                // An idle heartbeat while we think it streams: the microcontroller restarted
+                // (its encoder counts too). Handshake again on the same port; DeviceInfo's
+                // clock then tells the reset apart.
+                if h.state == 0 && matches!(self.link, LinkState::Streaming | LinkState::Stalled) {
+                    warn!("microcontroller is idle again: re-handshaking");
+                    self.link = LinkState::Handshaking;
+                    self.connected_at_ns = now_ns.max(1);
+                    self.disable("mcu idle");
+                    self.send_hello(now_ns);
+                }
+            }
             Payload::Hello(_) | Payload::Command(_) | Payload::EStop(_) => {
                 self.counters.unexpected_frames += 1;
             }

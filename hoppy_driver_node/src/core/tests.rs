@@ -457,3 +457,25 @@ fn zero_within_timeout_after_every_fault_kind() {
         );
     }
 }
+
+#[test]
+fn idle_heartbeat_while_streaming_rehandshakes_and_detects_the_reset() {
+    let mut r = Rig::ready();
+    r.sensor();
+    r.frame(Payload::Heartbeat(crate::protocol::Heartbeat {
+        t_us: 100,
+        state: 0,
+    }));
+    assert_eq!(r.core.link(), LinkState::Handshaking);
+    assert!(!r.core.enabled());
+    let ev = r.core.take_events();
+    assert!(ev
+        .iter()
+        .any(|e| matches!(e, CoreEvent::Send(Payload::Hello(_)))));
+    let mut info = Rig::device_info();
+    info.t_us = 200;
+    r.frame(Payload::DeviceInfo(info));
+    assert_eq!(r.core.counters().mcu_resets, 1);
+    assert_eq!(r.core.calibration(), None);
+    assert_eq!(r.core.link(), LinkState::Streaming);
+}

@@ -74,6 +74,7 @@ pub struct McuStats {
 
 enum Control {
     Inject(Fault),
+    Mark,
 }
 
 struct Shared {
@@ -201,6 +202,12 @@ impl FakeMcu {
     /// Injects a fault (applied on the next tick).
     pub fn inject(&self, fault: Fault) {
         let _ = self.ctrl.send(Control::Inject(fault));
+    }
+
+    /// Starts a zero-output latency measurement now without injecting anything (for faults
+    /// raised on the host side): see [`McuStats::zero_latency_us`].
+    pub fn mark(&self) {
+        let _ = self.ctrl.send(Control::Mark);
     }
 
     /// A copy of the counters.
@@ -395,8 +402,14 @@ impl Runner {
     }
 
     fn tick(&mut self, at: Instant) {
-        while let Ok(Control::Inject(f)) = self.rx.try_recv() {
-            self.apply(f, at);
+        while let Ok(c) = self.rx.try_recv() {
+            match c {
+                Control::Inject(f) => self.apply(f, at),
+                Control::Mark => {
+                    self.pending.mark_us = Some(self.now_us(at));
+                    self.stats.zero_latency_us = None;
+                }
+            }
         }
         if let Some(t) = self.pending.reopen_at {
             if at >= t {

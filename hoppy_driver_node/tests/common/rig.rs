@@ -83,7 +83,11 @@ impl Rig {
     }
 
     /// Steps until `cond` holds or `timeout_ms` passes; returns whether it held.
-    pub fn run_until(&mut self, timeout_ms: u64, mut cond: impl FnMut(&DriverLink<SerialConnector>) -> bool) -> bool {
+    pub fn run_until(
+        &mut self,
+        timeout_ms: u64,
+        mut cond: impl FnMut(&DriverLink<SerialConnector>) -> bool,
+    ) -> bool {
         let end = Instant::now() + Duration::from_millis(timeout_ms);
         while Instant::now() < end {
             let s = self.link.step(&self.clock);
