@@ -39,6 +39,9 @@ enum Cmd {
         /// Exit after this many seconds.
         #[arg(long, default_value_t = 120.0)]
         duration: f64,
+        /// Best-effort instead of reliable.
+        #[arg(long)]
+        best_effort: bool,
     },
     /// Raw UDP ping.
     UdpPing(PingArgs),
@@ -61,6 +64,20 @@ struct PingArgs {
     /// Round trips discarded first.
     #[arg(long, default_value_t = 200)]
     warmup: usize,
+    /// Best-effort instead of reliable (both directions).
+    #[arg(long)]
+    best_effort: bool,
+    /// Busy-poll for the pong this many microseconds before blocking (0: block at once).
+    #[arg(long, default_value_t = 0)]
+    spin_us: u64,
+}
+
+fn profile(best_effort: bool) -> hoppy_ros::QosProfile {
+    if best_effort {
+        qos::SENSOR_DATA
+    } else {
+        qos::SENSOR_STREAM
+    }
 }
 
 const UDP_PORT: u16 = 47_811;
@@ -103,6 +120,14 @@ impl Stats {
     }
 }
 
+fn wall_ns_mod() -> f64 {
+    let ns = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_nanos())
+        .unwrap_or_default();
+    (ns % 1_000_000_000_000) as f64
+}
+
 fn pace(next: &mut Instant, period: Duration) {
     *next += period;
     let now = Instant::now();
@@ -116,10 +141,15 @@ fn pace(next: &mut Instant, period: Duration) {
 fn joint_state(seq: u64) -> JointState {
     JointState {
         header: Header::new(Time::from_nanos(seq as i64), ""),
-        name: ["boom_yaw_joint", "boom_pitch_joint", "hip_joint", "knee_joint"]
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
+        name: [
+            "boom_yaw_joint",
+            "boom_pitch_joint",
+            "hip_joint",
+            "knee_joint",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect(),
         position: vec![0.1, 0.2, 0.3, 0.4],
         velocity: vec![0.0; 4],
         effort: vec![0.0; 4],
@@ -128,8 +158,9 @@ fn joint_state(seq: u64) -> JointState {
 
 fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
     let mut node = NodeBuilder::new("hoppy_ping").logging(false).build()?;
-    let ping = node.publisher::<JointState>("/ping", qos::SENSOR_STREAM)?;
-    let pong = node.subscription::<JointState>("/pong", qos::SENSOR_STREAM)?;
+    let ping = node.publisher::<JointState>("/ping", profile(a.best_effort))?;
+    let pong = node.subscription::<JointState>("/pong", profile(a.best_effort))?;
+    pong.set_spin(Duration::from_micros(a.spin_us));
     // Discovery: ping every 20 ms until the first answer.
     let deadline = Instant::now() + Duration::from_secs(30);
     loop {
@@ -144,40 +175,69 @@ fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
     while pong.take()?.is_some() {}
     let period = Duration::from_secs_f64(1.0 / a.rate);
     let mut rtts = Vec::with_capacity(a.count);
+    let (mut out_leg, mut in_pong, mut back_leg) = (Vec::new(), Vec::new(), Vec::new());
+    let mut publish_call = Vec::new();
     let mut lost = 0;
     let mut next = Instant::now();
     for seq in 0..(a.warmup + a.count) as u64 {
         let t0 = Instant::now();
-        ping.publish(joint_state(seq))?;
-        let mut got = false;
+        let w0 = wall_ns_mod();
+        let msg = joint_state(seq);
+        let p0 = Instant::now();
+        ping.publish(msg)?;
+        publish_call.push(p0.elapsed().as_secs_f64() * 1e6);
+        let mut got = None;
         let wait_until = t0 + Duration::from_millis(100);
         while let Some(m) = pong.wait(wait_until.saturating_duration_since(Instant::now()))? {
             if m.header.stamp.to_nanos() == seq as i64 {
-                got = true;
+                got = Some(m);
                 break;
             }
         }
+        let w3 = wall_ns_mod();
         let rtt = t0.elapsed().as_secs_f64() * 1e6;
         if seq as usize >= a.warmup {
-            if got {
-                rtts.push(rtt);
-            } else {
-                lost += 1;
+            match got {
+                Some(m) => {
+                    rtts.push(rtt);
+                    if m.effort.len() >= 2 && m.effort[0] > 0.0 {
+                        out_leg.push((m.effort[0] - w0) / 1e3);
+                        in_pong.push((m.effort[1] - m.effort[0]) / 1e3);
+                        back_leg.push((w3 - m.effort[1]) / 1e3);
+                    }
+                }
+                None => lost += 1,
             }
         }
         pace(&mut next, period);
     }
+    if !out_leg.is_empty() {
+        for (name, v) in [
+            ("publish_call", publish_call),
+            ("leg_ping_to_pong_app", out_leg),
+            ("pong_app", in_pong),
+            ("leg_pong_to_ping_app", back_leg),
+        ] {
+            println!("{}", Stats::from(v, 0).line(name));
+        }
+    }
     Ok(Stats::from(rtts, lost))
 }
 
-fn dds_pong(duration: f64) -> anyhow::Result<()> {
+fn dds_pong(duration: f64, best_effort: bool) -> anyhow::Result<()> {
     let mut node = NodeBuilder::new("hoppy_pong").logging(false).build()?;
-    let ping = node.subscription::<JointState>("/ping", qos::SENSOR_STREAM)?;
-    let pong = node.publisher::<JointState>("/pong", qos::SENSOR_STREAM)?;
+    let ping = node.subscription::<JointState>("/ping", profile(best_effort))?;
+    let pong = node.publisher::<JointState>("/pong", profile(best_effort))?;
     println!("READY");
     let end = Instant::now() + Duration::from_secs_f64(duration);
     while Instant::now() < end && !node.shutdown_requested() {
-        if let Some(m) = ping.wait(Duration::from_millis(200))? {
+        if let Some(mut m) = ping.wait(Duration::from_millis(200))? {
+            // Wall-clock receive and send times (ns mod 1e12, exact in f64) for the
+            // per-leg breakdown on the ping side.
+            if m.effort.len() >= 2 {
+                m.effort[0] = wall_ns_mod();
+                m.effort[1] = wall_ns_mod();
+            }
             pong.publish(m)?;
         }
     }
@@ -280,7 +340,10 @@ fn ddsperf(a: &PingArgs) -> anyhow::Result<Option<Stats>> {
     let text = String::from_utf8_lossy(&out.stdout);
     // Lines like: "  3.002  12345  1000 mean 45.123us min 30.1us 50% 41.2us 90% ... 99% 80.2us max 110us cnt 1000"
     let mut all = Vec::new();
-    for line in text.lines().filter(|l| l.contains(" mean ") && l.contains("99%")) {
+    for line in text
+        .lines()
+        .filter(|l| l.contains(" mean ") && l.contains("99%"))
+    {
         let num = |key: &str| -> Option<f64> {
             let rest = line.split(key).nth(1)?;
             let tok = rest.split_whitespace().next()?;
@@ -333,6 +396,9 @@ fn python_peer() -> Option<(PathBuf, PathBuf)> {
 
 fn bench(a: &PingArgs) -> anyhow::Result<()> {
     let me = std::env::current_exe()?;
+    if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
+        println!("LOADAVG {}", load.trim());
+    }
     let mut rows: Vec<(String, Stats)> = Vec::new();
 
     let udp = {
@@ -404,7 +470,10 @@ fn main() -> anyhow::Result<()> {
             println!("{}", dds_ping(&a)?.line("hoppy_ros"));
             Ok(())
         }
-        Cmd::Pong { duration } => dds_pong(duration),
+        Cmd::Pong {
+            duration,
+            best_effort,
+        } => dds_pong(duration, best_effort),
         Cmd::UdpPing(a) => {
             println!("{}", udp_ping(&a)?.line("udp"));
             Ok(())

@@ -300,6 +300,7 @@ pub struct Subscription<T: RosMessage> {
     poll: Mutex<mio::Poll>,
     received: AtomicU64,
     errors: AtomicU64,
+    spin_ns: AtomicU64,
 }
 
 const SUB_TOKEN: mio::Token = mio::Token(0);
@@ -343,9 +344,27 @@ impl<T: RosMessage> Subscription<T> {
         Ok(self.wait_with_info(timeout)?.map(|(m, _)| m))
     }
 
+    /// Makes [`Self::wait`] poll for up to `spin` before blocking: for a reply expected
+    /// within tens of microseconds (lockstep loops, ping-pong) this saves the wake-up of the
+    /// waiting thread, at the cost of a busy core for at most `spin` per wait. Default 0.
+    pub fn set_spin(&self, spin: Duration) {
+        let ns = u64::try_from(spin.as_nanos()).unwrap_or(u64::MAX);
+        self.spin_ns.store(ns, Ordering::Relaxed);
+    }
+
     /// [`Self::wait`] with metadata.
     pub fn wait_with_info(&self, timeout: Duration) -> Result<Option<(T, MessageInfo)>> {
-        let deadline = std::time::Instant::now() + timeout;
+        let start = std::time::Instant::now();
+        let deadline = start + timeout;
+        let spin = Duration::from_nanos(self.spin_ns.load(Ordering::Relaxed)).min(timeout);
+        if !spin.is_zero() {
+            while start.elapsed() < spin {
+                if let Some(x) = self.take_with_info()? {
+                    return Ok(Some(x));
+                }
+                std::hint::spin_loop();
+            }
+        }
         let mut events = mio::Events::with_capacity(4);
         loop {
             if let Some(x) = self.take_with_info()? {
@@ -552,6 +571,7 @@ impl Node {
             poll: Mutex::new(poll),
             received: AtomicU64::new(0),
             errors: AtomicU64::new(0),
+            spin_ns: AtomicU64::new(0),
         })
     }
 
