@@ -42,7 +42,13 @@ fn line<T: RosMessage>(sample: &T) -> Result<String, Box<dyn std::error::Error>>
 }
 
 fn header() -> Header {
-    Header::new(Time { sec: 12, nanosec: 345 }, "world")
+    Header::new(
+        Time {
+            sec: 12,
+            nanosec: 345,
+        },
+        "world",
+    )
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -70,7 +76,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         header: header(),
         hop_index: 4,
         touchdown_stamp: Time { sec: 1, nanosec: 2 },
-        liftoff_stamp: Time { sec: 1, nanosec: 200_000_002 },
+        liftoff_stamp: Time {
+            sec: 1,
+            nanosec: 200_000_002,
+        },
         stance_duration: 0.2,
         flight_duration: 0.3,
         apex_height: 0.4,
@@ -85,7 +94,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             header: header(),
             child_frame_id: "hip".into(),
             transform: Transform {
-                translation: Vector3 { x: 1.0, y: 2.0, z: 3.0 },
+                translation: Vector3 {
+                    x: 1.0,
+                    y: 2.0,
+                    z: 3.0,
+                },
                 rotation: Quaternion::IDENTITY,
             },
         }],
@@ -97,7 +110,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             name: "sim".into(),
             message: "late".into(),
             hardware_id: "hoppy".into(),
-            values: vec![KeyValue { key: "late".into(), value: "3".into() }],
+            values: vec![KeyValue {
+                key: "late".into(),
+                value: "3".into(),
+            }],
         }],
     };
     let log = rcl::Log {
@@ -117,9 +133,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         line(&tf)?,
         line(&diag)?,
         line(&log)?,
-        line(&std_msgs::String { data: "<robot/>".into() })?,
+        line(&std_msgs::String {
+            data: "<robot/>".into(),
+        })?,
         line(&std_msgs::Float64 { data: 1.5 })?,
-        line(&hoppy_msgs::rosgraph_msgs::Clock { clock: Time { sec: 9, nanosec: 10 } })?,
+        line(&hoppy_msgs::rosgraph_msgs::Clock {
+            clock: Time {
+                sec: 9,
+                nanosec: 10,
+            },
+        })?,
         line(&rcl::ParameterEvent::default())?,
         line(&rcl::ParameterDescriptor::default())?,
     ];
