@@ -7,6 +7,7 @@ mod error;
 mod hops;
 mod plot;
 mod summary;
+mod synthetic;
 
 use std::path::{Path, PathBuf};
 
@@ -19,6 +20,7 @@ pub use error::{AnalysisError, Result};
 pub use hops::{contact_events, hops, stance_intervals, Hop, CSV_HEADER};
 pub use plot::{plot_experiments, plot_figure, polygon_vertices};
 pub use summary::{laps, Lap, Stat, Summary};
+pub use synthetic::SyntheticGait;
 
 use error::output_err;
 

@@ -133,7 +133,8 @@ fn slope(points: &[(f64, f64)]) -> f64 {
     let my = points.iter().map(|p| p.1).sum::<f64>() / n;
     let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
     let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    if sxx > 0.0 {
+    // Speeds that do not vary (within 1e-6 m/s) give no slope.
+    if sxx > 1e-12 * n {
         sxy / sxx
     } else {
         f64::NAN
