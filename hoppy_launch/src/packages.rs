@@ -1,0 +1,304 @@
+//! Where packages and executables are: `$(find-pkg-share)`, `$(find-pkg-prefix)`,
+//! `$(exec-in-pkg)` and `<node pkg exec>`.
+//!
+//! Two layouts are understood, looked up in this order:
+//! 1. **Source tree** (this repository): a package is a top-level directory with a
+//!    `package.xml`; its share directory is that directory, so
+//!    `$(find-pkg-share hoppy_description)/urdf/hoppy.urdf` is `hoppy_description/urdf/hoppy.urdf`
+//!    here and `share/hoppy_description/urdf/hoppy.urdf` after `colcon build`.
+//! 2. **Install prefixes** (`AMENT_PREFIX_PATH`, as `colcon build` / ROS set it): the share
+//!    directory is `<prefix>/share/<pkg>` (it has a `package.xml`), executables are
+//!    `<prefix>/lib/<pkg>/<exec>`.
+//!
+//! Executables are first looked for in the binary directories (`HOPPY_BIN_DIR`, or the
+//! directory of the running `hoppy`, e.g. `target/release`), then in the install prefixes.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use crate::error::{LaunchError, Location, Result};
+
+/// Finds packages and executables.
+#[derive(Debug, Clone, Default)]
+pub struct Resolver {
+    /// Directories searched first for executables (by file name).
+    pub bin_dirs: Vec<PathBuf>,
+    /// Source packages: name -> directory.
+    pub source_packages: BTreeMap<String, PathBuf>,
+    /// Install prefixes, in priority order.
+    pub prefixes: Vec<PathBuf>,
+}
+
+/// The `<name>` of a `package.xml`.
+pub fn package_xml_name(path: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let doc = roxmltree::Document::parse(&text).ok()?;
+    let name = doc
+        .root_element()
+        .children()
+        .find(|n| n.has_tag_name("name"))?
+        .text()?
+        .trim()
+        .to_string();
+    (!name.is_empty()).then_some(name)
+}
+
+/// The source packages of a repository root: its direct subdirectories with a `package.xml`.
+pub fn scan_source_packages(root: &Path) -> BTreeMap<String, PathBuf> {
+    let mut out = BTreeMap::new();
+    let Ok(entries) = std::fs::read_dir(root) else {
+        return out;
+    };
+    let mut dirs: Vec<PathBuf> = entries.filter_map(|e| e.ok()).map(|e| e.path()).collect();
+    dirs.sort();
+    for dir in dirs {
+        if let Some(name) = package_xml_name(&dir.join("package.xml")) {
+            out.entry(name).or_insert(dir);
+        }
+    }
+    out
+}
+
+/// Walks up from `start` to the first directory that looks like this repository's root
+/// (a `Cargo.toml` with a `[workspace]` and a `launch/` directory).
+pub fn find_source_root(start: &Path) -> Option<PathBuf> {
+    let mut dir = Some(start);
+    while let Some(d) = dir {
+        let cargo = d.join("Cargo.toml");
+        if d.join("launch").is_dir()
+            && std::fs::read_to_string(&cargo).is_ok_and(|t| t.contains("[workspace]"))
+        {
+            return Some(d.to_path_buf());
+        }
+        dir = d.parent();
+    }
+    None
+}
+
+/// Prefixes implied by a file inside an install tree: for `<prefix>/share/<pkg>/...` or
+/// `<prefix>/lib/<pkg>/...` that is `<prefix>`, plus its siblings (colcon's default isolated
+/// layout `install/<pkg>/`).
+pub fn prefixes_around(file: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut dir = file.parent();
+    while let Some(d) = dir {
+        if d.file_name().is_some_and(|n| n == "share" || n == "lib") {
+            if let Some(prefix) = d.parent() {
+                out.push(prefix.to_path_buf());
+                if let Some(install) = prefix.parent() {
+                    if let Ok(entries) = std::fs::read_dir(install) {
+                        let mut sib: Vec<PathBuf> = entries
+                            .filter_map(|e| e.ok())
+                            .map(|e| e.path())
+                            .filter(|p| p.join("share").is_dir() && p != prefix)
+                            .collect();
+                        sib.sort();
+                        out.extend(sib);
+                    }
+                }
+            }
+            break;
+        }
+        dir = d.parent();
+    }
+    out
+}
+
+fn is_executable(p: &Path) -> bool {
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::metadata(p).is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o111 != 0)
+}
+
+fn list(paths: &[PathBuf]) -> String {
+    if paths.is_empty() {
+        return "nowhere: no source tree, no install prefix".into();
+    }
+    paths
+        .iter()
+        .map(|p| p.display().to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+impl Resolver {
+    /// The share directory of `package`.
+    pub fn package_share(&self, package: &str, at: &Location) -> Result<PathBuf> {
+        if let Some(dir) = self.source_packages.get(package) {
+            return Ok(dir.clone());
+        }
+        let mut searched = Vec::new();
+        for prefix in &self.prefixes {
+            let share = prefix.join("share").join(package);
+            if share.join("package.xml").is_file() {
+                return Ok(share);
+            }
+            searched.push(share);
+        }
+        Err(self.not_found(package, at, searched))
+    }
+
+    /// The install prefix of `package` (only in install trees).
+    pub fn package_prefix(&self, package: &str, at: &Location) -> Result<PathBuf> {
+        let mut searched = Vec::new();
+        for prefix in &self.prefixes {
+            let share = prefix.join("share").join(package);
+            if share.join("package.xml").is_file() {
+                return Ok(prefix.clone());
+            }
+            searched.push(share);
+        }
+        if self.source_packages.contains_key(package) {
+            return Err(LaunchError::Substitution {
+                at: at.clone(),
+                message: format!(
+                    "package `{package}` is a source package here: it has no install prefix \
+                     (use $(find-pkg-share {package}), or run from a colcon install)"
+                ),
+            });
+        }
+        Err(self.not_found(package, at, searched))
+    }
+
+    /// True if `package` is known (source tree or install prefix).
+    pub fn has_package(&self, package: &str) -> bool {
+        self.source_packages.contains_key(package)
+            || self
+                .prefixes
+                .iter()
+                .any(|p| p.join("share").join(package).join("package.xml").is_file())
+    }
+
+    fn not_found(&self, package: &str, at: &Location, mut searched: Vec<PathBuf>) -> LaunchError {
+        let mut s = String::new();
+        if !self.source_packages.is_empty() {
+            s.push_str(&format!(
+                "source packages [{}]",
+                self.source_packages.keys().cloned().collect::<Vec<_>>().join(", ")
+            ));
+        }
+        searched.retain(|p| !p.as_os_str().is_empty());
+        if !searched.is_empty() {
+            if !s.is_empty() {
+                s.push_str("; ");
+            }
+            s.push_str(&list(&searched));
+        }
+        if s.is_empty() {
+            s = list(&[]);
+        }
+        LaunchError::PackageNotFound {
+            at: at.clone(),
+            package: package.to_string(),
+            searched: s,
+        }
+    }
+
+    /// The program of `<node pkg exec>` / `$(exec-in-pkg exec pkg)`. A `None` package means
+    /// `exec` is a path or a name on `PATH` (given in `path_env`).
+    ///
+    /// With `must_exist == false` (dry runs) a missing program is not an error: the first
+    /// candidate path is returned and the flag says it does not exist.
+    pub fn executable(
+        &self,
+        package: Option<&str>,
+        exec: &str,
+        path_env: Option<&str>,
+        at: &Location,
+        must_exist: bool,
+    ) -> Result<(PathBuf, bool)> {
+        let mut candidates = Vec::new();
+        match package {
+            Some(pkg) => {
+                if !self.has_package(pkg) {
+                    return Err(self.not_found(pkg, at, Vec::new()));
+                }
+                candidates.extend(self.bin_dirs.iter().map(|d| d.join(exec)));
+                candidates.extend(self.prefixes.iter().map(|p| p.join("lib").join(pkg).join(exec)));
+            }
+            None if exec.contains('/') => candidates.push(PathBuf::from(exec)),
+            None => {
+                candidates.extend(path_env.unwrap_or("").split(':').map(|d| Path::new(d).join(exec)));
+            }
+        }
+        if let Some(found) = candidates.iter().find(|c| is_executable(c)) {
+            return Ok((found.clone(), true));
+        }
+        if !must_exist {
+            let first = candidates.first().cloned().unwrap_or_else(|| PathBuf::from(exec));
+            return Ok((first, false));
+        }
+        Err(LaunchError::ExecutableNotFound {
+            at: at.clone(),
+            package: package.unwrap_or("(PATH)").to_string(),
+            executable: exec.to_string(),
+            searched: list(&candidates),
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn here() -> Location {
+        Location {
+            file: "x.launch.xml".into(),
+            line: 1,
+        }
+    }
+
+    #[test]
+    fn this_repository_is_a_source_tree() {
+        let root = find_source_root(Path::new(env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let pkgs = scan_source_packages(&root);
+        assert_eq!(pkgs.get("hoppy_msgs"), Some(&root.join("msgs")));
+        let r = Resolver {
+            source_packages: pkgs,
+            ..Resolver::default()
+        };
+        assert_eq!(r.package_share("hoppy_msgs", &here()).unwrap(), root.join("msgs"));
+        let err = r.package_share("no_such_pkg", &here()).unwrap_err();
+        assert!(err.to_string().contains("hoppy_msgs"), "{err}");
+        assert!(r.package_prefix("hoppy_msgs", &here()).is_err());
+    }
+
+    #[test]
+    fn install_tree_lookup() {
+        let tmp = std::env::temp_dir().join(format!("hoppy_launch_pk_{}", std::process::id()));
+        let prefix = tmp.join("install").join("pkg_a");
+        std::fs::create_dir_all(prefix.join("share/pkg_a/launch")).unwrap();
+        std::fs::create_dir_all(prefix.join("lib/pkg_a")).unwrap();
+        std::fs::write(
+            prefix.join("share/pkg_a/package.xml"),
+            "<package format=\"3\"><name>pkg_a</name></package>",
+        )
+        .unwrap();
+        let exe = prefix.join("lib/pkg_a/tool");
+        std::fs::write(&exe, "#!/bin/sh\n").unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&exe, std::fs::Permissions::from_mode(0o755)).unwrap();
+
+        let launch = prefix.join("share/pkg_a/launch/x.launch.xml");
+        let r = Resolver {
+            prefixes: prefixes_around(&launch),
+            ..Resolver::default()
+        };
+        assert_eq!(r.prefixes[0], prefix);
+        assert_eq!(r.package_share("pkg_a", &here()).unwrap(), prefix.join("share/pkg_a"));
+        assert_eq!(r.package_prefix("pkg_a", &here()).unwrap(), prefix);
+        assert_eq!(
+            r.executable(Some("pkg_a"), "tool", None, &here(), true).unwrap(),
+            (exe.clone(), true)
+        );
+        assert!(matches!(
+            r.executable(Some("pkg_a"), "nope", None, &here(), true),
+            Err(LaunchError::ExecutableNotFound { .. })
+        ));
+        assert!(!r.executable(Some("pkg_a"), "nope", None, &here(), false).unwrap().1);
+        assert!(matches!(
+            r.executable(Some("pkg_b"), "tool", None, &here(), false),
+            Err(LaunchError::PackageNotFound { .. })
+        ));
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+}
