@@ -130,7 +130,10 @@ fn stalls_faults_resets_and_disconnects_are_counted() {
 #[test]
 fn zero_volts_within_the_timeout_after_each_kind_of_fault() {
     type Host = fn(&mut Rig);
-    let cases: [(&str, Option<Fault>, Option<Host>, u64, bool); 10] = [
+    /// (name, fault injected at the MCU, fault raised on the host, bound in us, whether
+    /// the controller keeps sending commands).
+    type Case = (&'static str, Option<Fault>, Option<Host>, u64, bool);
+    let cases: [Case; 10] = [
         (
             "disconnect",
             Some(Fault::Disconnect(300)),
