@@ -82,6 +82,12 @@ fn profile(best_effort: bool) -> hoppy_ros::QosProfile {
 
 const UDP_PORT: u16 = 47_811;
 
+const CYCLONE_LOOPBACK: &str = "<CycloneDDS><Domain id=\"any\"><General><Interfaces>\
+    <NetworkInterface name=\"lo\"/></Interfaces><AllowMulticast>false</AllowMulticast>\
+    </General><Discovery><ParticipantIndex>auto</ParticipantIndex>\
+    <MaxAutoParticipantIndex>32</MaxAutoParticipantIndex><Peers><Peer address=\"127.0.0.1\"/>\
+    </Peers></Discovery></Domain></CycloneDDS>";
+
 #[derive(Debug, Clone)]
 struct Stats {
     n: usize,
@@ -328,13 +334,17 @@ fn ddsperf(a: &PingArgs) -> anyhow::Result<Option<Stats>> {
         return Ok(None);
     }
     let secs = ((a.count + a.warmup) as f64 / a.rate).ceil().max(3.0) as u64 + 2;
+    // The loopback unicast configuration of ROS2_NOTES.md (no multicast in the namespace).
+    let uri = std::env::var("CYCLONEDDS_URI").unwrap_or_else(|_| CYCLONE_LOOPBACK.to_string());
     let _pong = {
         let mut c = Command::new("ddsperf");
+        c.env("CYCLONEDDS_URI", &uri);
         c.args(["-D", &(secs + 5).to_string(), "pong"]);
         Peer(c.stdout(Stdio::null()).stderr(Stdio::null()).spawn()?)
     };
     let rate = format!("{}Hz", a.rate as u64);
     let out = Command::new("ddsperf")
+        .env("CYCLONEDDS_URI", &uri)
         .args(["-D", &secs.to_string(), "ping", &rate])
         .output()?;
     let text = String::from_utf8_lossy(&out.stdout);

@@ -91,10 +91,12 @@ pub(crate) fn attach_rosout(name: &str, publisher: Publisher<Log>) {
     }
 }
 
-/// Stops `/rosout` output (the node is going away).
-pub(crate) fn detach_rosout() {
+/// Stops `/rosout` output if node `name` owns it (the node is going away).
+pub(crate) fn detach_rosout(name: &str) {
     let mut s = sink().lock().unwrap_or_else(|e| e.into_inner());
-    *s = None;
+    if s.as_ref().is_some_and(|sink| sink.name == name) {
+        *s = None;
+    }
 }
 
 /// The `tracing` layer that publishes to `/rosout`.

@@ -670,6 +670,6 @@ impl Drop for Node {
                 let _ = h.join();
             }
         }
-        crate::logging::detach_rosout();
+        crate::logging::detach_rosout(self.names.base());
     }
 }

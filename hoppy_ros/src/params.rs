@@ -130,6 +130,7 @@ impl<T: ParamKind> ParamDecl<T> {
     }
 
     /// A check run on every new value (start-up ones included); `Err(reason)` rejects it.
+    /// It runs with the parameter store locked: it must not read or set parameters.
     pub fn validate(
         mut self,
         check: impl Fn(&T) -> std::result::Result<(), String> + Send + Sync + 'static,
