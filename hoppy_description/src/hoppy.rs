@@ -5,6 +5,7 @@ use nalgebra::{Matrix2, Matrix2x4, Matrix3x4, Matrix4, Matrix4x2, Vector2, Vecto
 
 use crate::chain::{Chain, FrameId, Kinematics};
 use crate::error::DescriptionError;
+use crate::fast::FastChain;
 use crate::motor::Motor;
 use crate::params::{Actuator, HoppyParams};
 use crate::urdf::{chain_from_robot, joint_type_name, MovingKind};
@@ -111,6 +112,8 @@ pub struct StepTerms {
 #[derive(Debug, Clone)]
 pub struct HoppyModel {
     chain: Chain<4>,
+    /// The same chain as a fast kernel tracking the toe (the hot-path methods use it).
+    fast: FastChain<4>,
     params: HoppyParams,
     toe: FrameId,
     toe_body: usize,
@@ -213,9 +216,11 @@ impl HoppyModel {
             back_emf_damping[(j, j)] += motor.back_emf_damping();
             actuation[(j, col)] = 1.0;
         }
+        let fast = FastChain::new(&chain, &params.gravity_vector(), toe, &Vector3::zeros());
         Ok(HoppyModel {
             gravity: params.gravity_vector(),
             chain,
+            fast,
             params,
             toe,
             toe_body,
@@ -257,7 +262,7 @@ impl HoppyModel {
 
     /// Joint-space mass matrix `M(q)`, without rotor inertia, kg m^2.
     pub fn mass_matrix(&self, q: &Q) -> Matrix4<f64> {
-        self.chain.kinematics(q).mass_matrix()
+        self.fast.mass_matrix(q)
     }
 
     /// Coriolis matrix `C(q, dq)` (Christoffel form: `dM/dt - 2C` is skew), N m s.
@@ -267,8 +272,7 @@ impl HoppyModel {
 
     /// Bias `C(q, dq) dq + G(q)`, N m.
     pub fn bias(&self, q: &Q, dq: &Q) -> Q {
-        let kin = self.chain.kinematics(q);
-        kin.motion(dq, None).inverse_dynamics(&self.gravity)
+        self.fast.bias(q, dq)
     }
 
     /// Inverse dynamics `M ddq + C dq + G` (no rotor inertia, no motor or spring), N m.
@@ -284,8 +288,7 @@ impl HoppyModel {
 
     /// Toe (foot contact point) position, world, m.
     pub fn toe_position(&self, q: &Q) -> Vector3<f64> {
-        let kin = self.chain.kinematics(q);
-        self.toe_world(&kin)
+        self.fast.point_position(q)
     }
 
     #[inline]
@@ -296,24 +299,17 @@ impl HoppyModel {
 
     /// Toe Jacobian `d p_toe / d q` (3x4).
     pub fn toe_jacobian(&self, q: &Q) -> Matrix3x4<f64> {
-        let kin = self.chain.kinematics(q);
-        kin.jacobian_of_world_point(Some(self.toe_body), &self.toe_world(&kin))
+        self.fast.point_jacobian(q)
     }
 
     /// Toe velocity `J dq`, m/s.
     pub fn toe_velocity(&self, q: &Q, dq: &Q) -> Vector3<f64> {
-        let kin = self.chain.kinematics(q);
-        let m = kin.motion(dq, None);
-        m.world_point_motion(Some(self.toe_body), &self.toe_world(&kin))
-            .0
+        self.fast.point_motion(q, dq).0
     }
 
     /// Toe `dJ/dt dq`, m/s^2.
     pub fn toe_jdot_dq(&self, q: &Q, dq: &Q) -> Vector3<f64> {
-        let kin = self.chain.kinematics(q);
-        let m = kin.motion(dq, None);
-        m.world_point_motion(Some(self.toe_body), &self.toe_world(&kin))
-            .1
+        self.fast.point_motion(q, dq).1
     }
 
     /// Time derivative `dJ/dt` of the toe Jacobian (3x4).
@@ -325,23 +321,23 @@ impl HoppyModel {
 
     /// Hip axis position (origin of the spec's frame 2), world, m.
     pub fn hip_position(&self, q: &Q) -> Vector3<f64> {
-        self.chain.kinematics(q).joint_frame_pose(HIP).translation
+        self.fast.frames(q).joint_frame_pose(HIP).translation
     }
 
     /// `(y, z)` of the toe in the hip frame (spec frame 2: the hip joint's frame before its
     /// own rotation), m.
     pub fn foot_in_hip(&self, q: &Q) -> Vector2<f64> {
-        let kin = self.chain.kinematics(q);
-        let hip = kin.joint_frame_pose(HIP);
-        let p = hip.rotation.transpose() * (self.toe_world(&kin) - hip.translation);
+        let frames = self.fast.frames(q);
+        let hip = frames.joint_frame_pose(HIP);
+        let p = hip.rotation.transpose() * (frames.point() - hip.translation);
         Vector2::new(p.y, p.z)
     }
 
     /// Jacobian (2x2) of [`HoppyModel::foot_in_hip`] with respect to `(q3, q4)`.
     pub fn foot_jacobian_in_hip(&self, q: &Q) -> Matrix2<f64> {
-        let kin = self.chain.kinematics(q);
-        let hip = kin.joint_frame_pose(HIP);
-        let j = kin.jacobian_of_world_point(Some(self.toe_body), &self.toe_world(&kin));
+        let frames = self.fast.frames(q);
+        let hip = frames.joint_frame_pose(HIP);
+        let j = frames.point_jacobian();
         let jh = hip.rotation.transpose() * j;
         Matrix2::new(jh[(1, 2)], jh[(1, 3)], jh[(2, 2)], jh[(2, 3)])
     }
@@ -418,14 +414,39 @@ impl HoppyModel {
         self.gravity
     }
 
-    /// Everything one simulator step needs, in one pass (shared kinematics): `M`, bias, toe
+    /// Everything one simulator step needs, in one pass: `M`, bias, toe
     /// position/velocity/Jacobian/`dJ dq`, and for a touchdown point `pf` the contact
-    /// Jacobian `Jhc` and `dJhc dq`.
+    /// Jacobian `Jhc` and `dJhc dq`. Uses the fast kernel ([`crate::fast`]); bit-identical to
+    /// the individual methods ([`HoppyModel::mass_matrix`], [`HoppyModel::bias`], ...).
     pub fn step_terms(&self, q: &Q, dq: &Q, pf: Option<&Vector3<f64>>) -> StepTerms {
+        let t = self.fast.terms(q, dq);
+        let contact = pf.map(|pf| {
+            let rows = ContactFrame::at_touchdown(pf).held_rows();
+            ContactTerms {
+                jacobian: rows * t.point_jacobian,
+                jdot_dq: rows * t.point_jdot_dq,
+            }
+        });
+        StepTerms {
+            mass_matrix: t.mass_matrix,
+            bias: t.bias,
+            toe_position: t.point_position,
+            toe_velocity: t.point_velocity,
+            toe_jacobian: t.point_jacobian,
+            toe_jdot_dq: t.point_jdot_dq,
+            contact,
+        }
+    }
+
+    /// [`HoppyModel::step_terms`] through the generic [`Chain`] path (shared [`Kinematics`]):
+    /// the reference the fast kernel is tested and benchmarked against (equal to about 1e-15
+    /// relative, not bit for bit).
+    pub fn step_terms_generic(&self, q: &Q, dq: &Q, pf: Option<&Vector3<f64>>) -> StepTerms {
         let kin = self.chain.kinematics(q);
-        let mass_matrix = kin.mass_matrix();
+        let bodies = kin.world_bodies();
+        let mass_matrix = kin.mass_matrix_with(&bodies);
         let motion = kin.motion(dq, None);
-        let bias = motion.inverse_dynamics(&self.gravity);
+        let bias = motion.inverse_dynamics_with(&bodies, &self.gravity);
         let toe_position = self.toe_world(&kin);
         let toe_jacobian = kin.jacobian_of_world_point(Some(self.toe_body), &toe_position);
         let (toe_velocity, toe_jdot_dq) =

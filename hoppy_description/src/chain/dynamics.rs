@@ -10,6 +10,14 @@ use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::{Kinematics, Motion};
 
+/// Mass, CoM and inertia about the CoM of every body, in the root frame.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct WorldBodies<const N: usize> {
+    m: [f64; N],
+    c: [Vector3<f64>; N],
+    i_c: [Matrix3<f64>; N],
+}
+
 /// A spatial inertia at the root origin: mass, first moment `h = m c`, rotational inertia
 /// about the origin.
 #[derive(Debug, Clone, Copy)]
@@ -71,16 +79,29 @@ fn dot(m: &(Vector3<f64>, Vector3<f64>), f: &(Vector3<f64>, Vector3<f64>)) -> f6
 }
 
 impl<const N: usize> Kinematics<'_, N> {
-    /// World CoM and world inertia about the CoM of body `i`.
+    /// Mass and world CoM of body `i`.
     #[inline]
-    pub(crate) fn body_world_inertia(&self, i: usize) -> (f64, Vector3<f64>, Matrix3<f64>) {
+    fn body_world_com(&self, i: usize) -> (f64, Vector3<f64>) {
         let b = &self.chain.joints[i].body;
-        let r = &self.rot[i];
-        (
-            b.mass,
-            self.pos[i] + r * b.com,
-            r * b.inertia * r.transpose(),
-        )
+        (b.mass, self.pos[i] + self.rot[i] * b.com)
+    }
+
+    /// Mass, CoM and inertia about the CoM of every body, in the root frame (computed once
+    /// and shared by CRBA and RNEA in a simulator step).
+    pub(crate) fn world_bodies(&self) -> WorldBodies<N> {
+        let mut wb = WorldBodies {
+            m: [0.0; N],
+            c: [Vector3::zeros(); N],
+            i_c: [Matrix3::zeros(); N],
+        };
+        for i in 0..N {
+            let b = &self.chain.joints[i].body;
+            let r = &self.rot[i];
+            wb.m[i] = b.mass;
+            wb.c[i] = self.pos[i] + r * b.com;
+            wb.i_c[i] = r * b.inertia * r.transpose();
+        }
+        wb
     }
 
     /// Joint `i`'s unit motion `S_i` in Plücker coordinates at the root origin.
@@ -91,12 +112,11 @@ impl<const N: usize> Kinematics<'_, N> {
     }
 
     /// Composite spatial inertias: entry `i` is the sum over bodies `i..N`.
-    fn composite_inertias(&self) -> [SpatialInertia; N] {
+    fn composite_inertias(&self, wb: &WorldBodies<N>) -> [SpatialInertia; N] {
         let mut comp = [SpatialInertia::zero(); N];
         let mut acc = SpatialInertia::zero();
         for i in (0..N).rev() {
-            let (m, c, i_c) = self.body_world_inertia(i);
-            acc.add(&SpatialInertia::from_body(m, &c, &i_c));
+            acc.add(&SpatialInertia::from_body(wb.m[i], &wb.c[i], &wb.i_c[i]));
             comp[i] = acc;
         }
         comp
@@ -104,7 +124,12 @@ impl<const N: usize> Kinematics<'_, N> {
 
     /// The joint-space mass matrix `M(q)` (composite rigid body algorithm), kg m^2.
     pub fn mass_matrix(&self) -> SMatrix<f64, N, N> {
-        let comp = self.composite_inertias();
+        self.mass_matrix_with(&self.world_bodies())
+    }
+
+    /// [`Kinematics::mass_matrix`] from precomputed world bodies.
+    pub(crate) fn mass_matrix_with(&self, wb: &WorldBodies<N>) -> SMatrix<f64, N, N> {
+        let comp = self.composite_inertias(wb);
         let mut m = SMatrix::<f64, N, N>::zeros();
         for i in (0..N).rev() {
             let (w, v) = self.joint_motion(i);
@@ -125,7 +150,7 @@ impl<const N: usize> Kinematics<'_, N> {
         let mut m = 0.0;
         let mut mc = Vector3::zeros();
         for i in (0..N).rev() {
-            let (mi, ci, _) = self.body_world_inertia(i);
+            let (mi, ci) = self.body_world_com(i);
             m += mi;
             mc += ci * mi;
             tau[i] = self.axis[i].dot(&(mc - self.pos[i] * m).cross(&(-gravity)));
@@ -135,7 +160,7 @@ impl<const N: usize> Kinematics<'_, N> {
 
     /// Partial derivatives `dM/dq_k`, `k = 0..N` (analytic, from the composite inertias).
     pub fn mass_matrix_partials(&self) -> [SMatrix<f64, N, N>; N] {
-        let comp = self.composite_inertias();
+        let comp = self.composite_inertias(&self.world_bodies());
         let s: [_; N] = std::array::from_fn(|i| self.joint_motion(i));
         let mut out = [SMatrix::<f64, N, N>::zeros(); N];
         for (k, dm) in out.iter_mut().enumerate() {
@@ -184,7 +209,7 @@ impl<const N: usize> Kinematics<'_, N> {
     pub fn potential_energy(&self, gravity: &Vector3<f64>) -> f64 {
         (0..N)
             .map(|i| {
-                let (m, c, _) = self.body_world_inertia(i);
+                let (m, c) = self.body_world_com(i);
                 -m * gravity.dot(&c)
             })
             .sum()
@@ -198,7 +223,7 @@ impl<const N: usize> Kinematics<'_, N> {
         }
         let mut mc = Vector3::zeros();
         for i in 0..N {
-            let (m, c, _) = self.body_world_inertia(i);
+            let (m, c) = self.body_world_com(i);
             mc += c * m;
         }
         mc / total
@@ -209,6 +234,15 @@ impl<const N: usize> Motion<'_, '_, N> {
     /// Inverse dynamics (recursive Newton-Euler): the joint torques, N m, that produce the
     /// motion's `ddq` under `gravity`. With `ddq = None` this is the bias `C(q,dq) dq + G(q)`.
     pub fn inverse_dynamics(&self, gravity: &Vector3<f64>) -> SVector<f64, N> {
+        self.inverse_dynamics_with(&self.kin.world_bodies(), gravity)
+    }
+
+    /// [`Motion::inverse_dynamics`] from precomputed world bodies.
+    pub(crate) fn inverse_dynamics_with(
+        &self,
+        wb: &WorldBodies<N>,
+        gravity: &Vector3<f64>,
+    ) -> SVector<f64, N> {
         let kin = self.kin;
         let mut tau = SVector::<f64, N>::zeros();
         // Force and moment (about the child's origin) transmitted from the child body.
@@ -216,7 +250,7 @@ impl<const N: usize> Motion<'_, '_, N> {
         let mut n_child = Vector3::zeros();
         let mut o_child = Vector3::zeros();
         for i in (0..N).rev() {
-            let (m, c, i_c) = kin.body_world_inertia(i);
+            let (m, c, i_c) = (wb.m[i], wb.c[i], wb.i_c[i]);
             let o = kin.pos[i];
             let r = c - o;
             let w = self.omega[i];
@@ -236,9 +270,10 @@ impl<const N: usize> Motion<'_, '_, N> {
     /// Kinetic energy `sum_i 1/2 (m_i |v_ci|^2 + w_i . I_i w_i)`, J (equals `1/2 dq^T M dq`).
     pub fn kinetic_energy(&self) -> f64 {
         let kin = self.kin;
+        let wb = kin.world_bodies();
         (0..N)
             .map(|i| {
-                let (m, c, i_c) = kin.body_world_inertia(i);
+                let (m, c, i_c) = (wb.m[i], wb.c[i], wb.i_c[i]);
                 let w = self.omega[i];
                 let v = self.vel[i] + w.cross(&(c - kin.pos[i]));
                 0.5 * (m * v.norm_squared() + w.dot(&(i_c * w)))

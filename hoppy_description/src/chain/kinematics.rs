@@ -55,7 +55,7 @@ impl<const N: usize> Chain<N> {
             };
             let p = p_parent + r_parent * j.origin.translation;
             axis[i] = r_joint * j.axis;
-            let r = r_joint * j.rotation(q[i]);
+            let r = j.rotate(&r_joint, q[i]);
             rot[i] = r;
             pos[i] = p;
             r_parent = r;

@@ -45,6 +45,23 @@ struct JointData {
 }
 
 impl JointData {
+    /// `r * rotation(q)`, with the elementary rotations done column-wise (12 products
+    /// instead of 27).
+    #[inline]
+    fn rotate(&self, r: &Matrix3<f64>, q: f64) -> Matrix3<f64> {
+        let (s, c) = q.sin_cos();
+        let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+        match self.axis_kind {
+            // R Rx = [c0, c c1 + s c2, -s c1 + c c2]
+            AxisKind::X => Matrix3::from_columns(&[c0.into(), c1 * c + c2 * s, c2 * c - c1 * s]),
+            // R Ry = [c c0 - s c2, c1, s c0 + c c2]
+            AxisKind::Y => Matrix3::from_columns(&[c0 * c - c2 * s, c1.into(), c0 * s + c2 * c]),
+            // R Rz = [c c0 + s c1, -s c0 + c c1, c2]
+            AxisKind::Z => Matrix3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into()]),
+            AxisKind::General => r * self.rotation(q),
+        }
+    }
+
     /// Rotation of the body frame relative to the joint frame at angle `q`.
     #[inline]
     fn rotation(&self, q: f64) -> Matrix3<f64> {
