@@ -149,7 +149,11 @@ pub fn write_hops(
             )?;
             writeln!(out, "mean speed          {:8.3} m/s", s.mean_speed_mps)?;
             writeln!(out, "mean stance time    {:8.3} s", s.mean_stance_s)?;
-            writeln!(out, "mean apex hip height{:8.3} m", s.mean_apex_hip_height_m)?;
+            writeln!(
+                out,
+                "mean apex hip height{:8.3} m",
+                s.mean_apex_hip_height_m
+            )?;
             writeln!(
                 out,
                 "energy per hop      {:8.3} J electrical, {:.3} J actuator work",

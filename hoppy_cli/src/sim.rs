@@ -12,11 +12,11 @@ use hoppy_controller_node::{
 };
 use hoppy_description::HoppyModel;
 use hoppy_sim_node::closed_loop;
-use hoppy_sim_node::state::StateVector;
 use hoppy_sim_node::integrator::Tolerances;
+use hoppy_sim_node::state::StateVector;
 use hoppy_sim_node::{
     Command, Engine, Event, FidelityMode, HopObserver, HopTracker, Kick, Measurement, Observer,
-    Phase, Scenario, SensorModel, SensorParams, SimParams, SimState, StepView,
+    Phase, Scenario, SensorModel, SensorParams, SimParams, SimState, StepView, Stepper,
 };
 
 use crate::output::{self, Format, Summary};
@@ -294,19 +294,13 @@ pub fn run(args: SimArgs) -> Result<()> {
         None => None,
     };
     let mut progress = Progress::new(t_end);
-    let mut hops_obs = HopObserver {
-        model: &model,
-        tracker: HopTracker::new(&model, &engine.initial_state()),
-    };
     let mut no_traj = ();
     let traj_obs: &mut dyn Observer = match traj.as_mut() {
         Some(t) => t,
         None => &mut no_traj,
     };
-    let mut observers = (&mut hops_obs, &mut (&mut progress, traj_obs));
-    let mut state = engine.initial_state();
     let wall = Instant::now();
-    match args.controller {
+    let (hops, final_state) = match args.controller {
         ControllerKind::Reference => {
             if args.speed.is_some() || args.controller_params.is_some() {
                 bail!("--speed and --controller-params apply to --controller hopping");
@@ -322,14 +316,24 @@ pub fn run(args: SimArgs) -> Result<()> {
                 };
                 Command::Torque(ctrl.torque(&m, t, &q, &dq, td))
             };
+            let mut state = engine.initial_state();
+            let mut tracker = HopTracker::new(&model, &state);
+            let mut hops_obs = HopObserver {
+                model: &model,
+                tracker: &mut tracker,
+            };
+            let mut observers = (&mut hops_obs, &mut (&mut progress, traj_obs));
             engine.advance(&mut state, t_end, true, &mut law, &mut observers)?;
+            (tracker.table(), state)
         }
         ControllerKind::Hopping => {
             let mut hp: HoppingParams = match &args.controller_params {
                 Some(p) => {
-                    let text = std::fs::read_to_string(p)
-                        .with_context(|| format!("reading controller parameters {}", p.display()))?;
-                    serde_yaml::from_str(&text).with_context(|| format!("parsing {}", p.display()))?
+                    let text = std::fs::read_to_string(p).with_context(|| {
+                        format!("reading controller parameters {}", p.display())
+                    })?;
+                    serde_yaml::from_str(&text)
+                        .with_context(|| format!("parsing {}", p.display()))?
                 }
                 None => HoppingParams::default(),
             };
@@ -337,33 +341,28 @@ pub fn run(args: SimArgs) -> Result<()> {
             if let Some(v) = args.speed {
                 hp.speed_command = v;
             }
-            let mut ctrl =
-                HoppingController::new(model.clone(), hp).context("invalid controller parameters")?;
+            let mut ctrl = HoppingController::new(model.clone(), hp)
+                .context("invalid controller parameters")?;
             ctrl.start();
             let sensor_params = SensorParams {
                 ideal: args.mode == FidelityMode::Reference,
                 ..SensorParams::default()
             };
-            let mut sensors = SensorModel::new(&model, sensor_params, args.period)?;
+            let sensors = SensorModel::new(&model, sensor_params, args.period)?;
             let mut law = |m: &Measurement| -> Command {
                 match ctrl.process(&controller_input(m)) {
                     Ok(out) => Command::Voltage(out.volts),
                     Err(_) => Command::ZERO,
                 }
             };
-            closed_loop::run(
-                &mut engine,
-                &mut sensors,
-                &mut state,
-                args.period,
-                t_end,
-                &mut law,
-                &mut observers,
-            )?;
+            let period_ns = (args.period * 1e9).round() as u64;
+            let mut stepper = Stepper::new(engine.clone(), sensors, period_ns)?;
+            let mut observers = (&mut progress, traj_obs);
+            closed_loop::run(&mut stepper, t_end, &mut law, &mut observers)?;
+            (stepper.hop_table(), stepper.state().clone())
         }
-    }
+    };
     progress.finish();
-    let hops = hops_obs.tracker.table();
     let elapsed = wall.elapsed().as_secs_f64();
     if let Some(t) = traj.as_mut() {
         if let Some(e) = t.error.take() {
@@ -371,7 +370,6 @@ pub fn run(args: SimArgs) -> Result<()> {
         }
         t.out.flush().context("writing the trajectory file")?;
     }
-    let final_state = state;
     let summary = Summary::from_run(
         &hops,
         &final_state,
@@ -382,9 +380,7 @@ pub fn run(args: SimArgs) -> Result<()> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     output::write_hops(&mut out, args.format, &hops, &summary)?;
-    if hops.len() < args.hops as usize
-        || hops.last().is_some_and(|h| h.liftoff_s.is_none())
-    {
+    if hops.len() < args.hops as usize || hops.last().is_some_and(|h| h.liftoff_s.is_none()) {
         eprintln!(
             "hoppy: note: the run ended at t = {:.3} s after {} completed hops (asked for {})",
             final_state.t, final_state.liftoffs, args.hops

@@ -45,10 +45,10 @@ pub struct HoppingParams {
     /// Horizontal force peak at zero commanded speed (N); the regulator adds to it.
     /// Default 0.
     pub horizontal_peak_offset: f64,
-    /// Feed-forward of the horizontal peak per commanded speed (N s/m). Default -12.
+    /// Feed-forward of the horizontal peak per commanded speed (N s/m). Default 12.
     pub horizontal_peak_per_speed: f64,
     /// Integral gain of the per-hop speed regulator on the horizontal peak (N per m/s of error
-    /// per hop). Default -4.
+    /// per hop). Default 4.
     pub speed_gain: f64,
     /// Limit of the horizontal peak magnitude (N). Default 40.
     pub horizontal_peak_limit: f64,
@@ -68,6 +68,10 @@ pub struct HoppingParams {
     pub velocity_filter_cutoff: f64,
     /// Commanded forward speed (m/s). Default 1.0.
     pub speed_command: f64,
+    /// In flight, a contact that persists this long starts a new stance even if the sensor was
+    /// not seen open (the leg rests on the ground after a stance that did not lift it) (s).
+    /// Default 0.1.
+    pub rearm_time: f64,
 }
 
 impl Default for HoppingParams {
@@ -82,8 +86,8 @@ impl Default for HoppingParams {
             stance_time: 0.15,
             vertical_peak: 80.0,
             horizontal_peak_offset: 0.0,
-            horizontal_peak_per_speed: -12.0,
-            speed_gain: -4.0,
+            horizontal_peak_per_speed: 12.0,
+            speed_gain: 4.0,
             horizontal_peak_limit: 40.0,
             kp_stance: 0.03,
             kd_stance: 0.08,
@@ -92,6 +96,7 @@ impl Default for HoppingParams {
             back_emf_compensation: false,
             velocity_filter_cutoff: 60.0,
             speed_command: 1.0,
+            rearm_time: 0.1,
         }
     }
 }
@@ -117,7 +122,12 @@ impl HoppingParams {
         check("foot_height", self.foot_height, -0.26, -0.05)?;
         check("stance_time", self.stance_time, 0.02, 1.0)?;
         check("vertical_peak", self.vertical_peak, 0.0, 300.0)?;
-        check("horizontal_peak_offset", self.horizontal_peak_offset, -100.0, 100.0)?;
+        check(
+            "horizontal_peak_offset",
+            self.horizontal_peak_offset,
+            -100.0,
+            100.0,
+        )?;
         check(
             "horizontal_peak_per_speed",
             self.horizontal_peak_per_speed,
@@ -125,14 +135,25 @@ impl HoppingParams {
             100.0,
         )?;
         check("speed_gain", self.speed_gain, -100.0, 100.0)?;
-        check("horizontal_peak_limit", self.horizontal_peak_limit, 0.0, 200.0)?;
+        check(
+            "horizontal_peak_limit",
+            self.horizontal_peak_limit,
+            0.0,
+            200.0,
+        )?;
         check("kp_stance", self.kp_stance, 0.0, 10.0)?;
         check("kd_stance", self.kd_stance, 0.0, 10.0)?;
         check("q_stance[0]", self.q_stance[0], -3.2, 3.2)?;
         check("q_stance[1]", self.q_stance[1], -3.2, 3.2)?;
         check("blend_time", self.blend_time, 0.0, 0.2)?;
-        check("velocity_filter_cutoff", self.velocity_filter_cutoff, 0.1, 5000.0)?;
+        check(
+            "velocity_filter_cutoff",
+            self.velocity_filter_cutoff,
+            0.1,
+            5000.0,
+        )?;
         check("speed_command", self.speed_command, -3.0, 3.0)?;
+        check("rearm_time", self.rearm_time, 0.0, 10.0)?;
         Ok(())
     }
 }
@@ -200,17 +221,24 @@ pub struct HoppingController {
     speed_sum: f64,
     speed_samples: u32,
     hops: u32,
+    // A new touchdown counts only after the contact sensor has been seen open in flight, so
+    // that a stance ended by its timer does not restart while the foot is still down.
+    armed: bool,
 }
 
 impl HoppingController {
     /// A controller for `model`; validates the parameters.
     pub fn new(model: Arc<HoppyModel>, params: HoppingParams) -> Result<Self, ControlError> {
         params.validate()?;
-        let filter = FilteredDerivative::new(params.velocity_filter_cutoff, params.period, Discretization::Tustin)
-            .map_err(|e| ControlError::BadParameter {
-                name: "velocity_filter_cutoff",
-                reason: e.to_string(),
-            })?;
+        let filter = FilteredDerivative::new(
+            params.velocity_filter_cutoff,
+            params.period,
+            Discretization::Tustin,
+        )
+        .map_err(|e| ControlError::BadParameter {
+            name: "velocity_filter_cutoff",
+            reason: e.to_string(),
+        })?;
         let horizontal_peak = Self::feed_forward_peak(&params);
         Ok(Self {
             model,
@@ -224,6 +252,7 @@ impl HoppingController {
             speed_sum: 0.0,
             speed_samples: 0,
             hops: 0,
+            armed: true,
         })
     }
 
@@ -244,11 +273,15 @@ impl HoppingController {
         if params.velocity_filter_cutoff != self.params.velocity_filter_cutoff
             || params.period != self.params.period
         {
-            let f = FilteredDerivative::new(params.velocity_filter_cutoff, params.period, Discretization::Tustin)
-                .map_err(|e| ControlError::BadParameter {
-                    name: "velocity_filter_cutoff",
-                    reason: e.to_string(),
-                })?;
+            let f = FilteredDerivative::new(
+                params.velocity_filter_cutoff,
+                params.period,
+                Discretization::Tustin,
+            )
+            .map_err(|e| ControlError::BadParameter {
+                name: "velocity_filter_cutoff",
+                reason: e.to_string(),
+            })?;
             self.velocity = [f; 4];
         }
         let reseed = params.speed_command != self.params.speed_command
@@ -323,13 +356,25 @@ impl HoppingController {
         let dq = self.velocities(input, &q);
         self.last_t_ns = Some(input.t_ns);
 
-        // Contact FSM.
+        // Contact FSM: touchdown on the sensor, liftoff when the stance profile has run its
+        // course (as the paper's controller) or the sensor opens.
+        let since_touchdown = input.t_ns.saturating_sub(self.t_touchdown_ns) as f64 * 1e-9;
         match (self.phase, input.in_contact) {
-            (ControlPhase::Flight, true) => {
+            (ControlPhase::Flight, true)
+                if self.armed
+                    || since_touchdown >= self.params.stance_time + self.params.rearm_time =>
+            {
                 self.phase = ControlPhase::Stance;
                 self.t_touchdown_ns = input.t_ns;
+                self.armed = false;
             }
+            (ControlPhase::Flight, false) => self.armed = true,
             (ControlPhase::Stance, false) => {
+                self.phase = ControlPhase::Flight;
+                self.armed = true;
+                self.end_of_hop();
+            }
+            (ControlPhase::Stance, true) if since_touchdown >= self.params.stance_time => {
                 self.phase = ControlPhase::Flight;
                 self.end_of_hop();
             }
@@ -437,7 +482,6 @@ impl HoppingController {
         let shape = bezier(&UNIT_BUMP, s);
         let f = Vector2::new(self.horizontal_peak * shape, p.vertical_peak * shape);
         let q34 = Vector2::new(q[2], q[3]);
-        -(j.transpose() * f) + (Vector2::from(p.q_stance) - q34) * p.kp_stance
-            - dq34 * p.kd_stance
+        -(j.transpose() * f) + (Vector2::from(p.q_stance) - q34) * p.kp_stance - dq34 * p.kd_stance
     }
 }

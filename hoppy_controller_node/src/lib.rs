@@ -6,7 +6,9 @@ pub mod bezier;
 pub mod hopping;
 pub mod reference;
 
-pub use hopping::{ControlPhase, ControllerInput, ControllerOutput, HoppingController, HoppingParams};
+pub use hopping::{
+    ControlPhase, ControllerInput, ControllerOutput, HoppingController, HoppingParams,
+};
 pub use reference::{ReferenceController, ReferenceGains};
 
 /// Errors of the controllers.

@@ -16,7 +16,10 @@ fn main() {
     for _ in 0..n {
         acc += model.mass_matrix(&q)[(2, 2)];
     }
-    println!("mass_matrix {:.0} ns", t.elapsed().as_nanos() as f64 / n as f64);
+    println!(
+        "mass_matrix {:.0} ns",
+        t.elapsed().as_nanos() as f64 / n as f64
+    );
     let t = Instant::now();
     for _ in 0..n {
         acc += model.bias(&q, &dq)[2];
@@ -27,7 +30,10 @@ fn main() {
     for _ in 0..n {
         acc += model.step_terms(&q, &dq, Some(&pf)).bias[1];
     }
-    println!("step_terms {:.0} ns ({acc})", t.elapsed().as_nanos() as f64 / n as f64);
+    println!(
+        "step_terms {:.0} ns ({acc})",
+        t.elapsed().as_nanos() as f64 / n as f64
+    );
 
     let ctrl = hoppy_controller_node::ReferenceController::new(&model, Default::default());
     let m2 = model.clone();
@@ -40,7 +46,8 @@ fn main() {
         };
         Command::Torque(ctrl.torque(&m2, t, &q, &dq, td))
     };
-    let mut engine = Engine::new(model.clone(), SimParams::default(), Scenario::default()).expect("e");
+    let mut engine =
+        Engine::new(model.clone(), SimParams::default(), Scenario::default()).expect("e");
     let t = Instant::now();
     let r = run_scenario(&mut engine, &mut law, &mut ()).expect("run");
     let wall = t.elapsed().as_secs_f64();

@@ -6,6 +6,7 @@ use crate::engine::{Engine, Observer, StopReason};
 use crate::plant::Command;
 use crate::sensors::{Measurement, SensorModel};
 use crate::state::SimState;
+use crate::stepper::Stepper;
 use crate::SimError;
 
 /// Reads the sensors for `state` under the command held now.
@@ -29,42 +30,28 @@ pub fn measure(
     )
 }
 
-/// Runs the loop from `state` until `t_end` or the scenario's number of hops: every `period`
-/// seconds the sensors are read and `controller` returns the command held over the next period.
-/// A non-finite command is replaced by zero volts (as the driver does).
-pub fn run<C, O>(
-    engine: &mut Engine,
-    sensors: &mut SensorModel,
-    state: &mut SimState,
-    period: f64,
+/// Runs the loop until `t_end` (s) or the scenario's number of hops: every period the sensors
+/// are read and `controller` returns the command held over the next period; `observer` sees
+/// the trajectory.
+pub fn run<C>(
+    stepper: &mut Stepper,
     t_end: f64,
     controller: &mut C,
-    observer: &mut O,
+    observer: &mut dyn Observer,
 ) -> Result<StopReason, SimError>
 where
     C: FnMut(&Measurement) -> Command,
-    O: Observer + ?Sized,
 {
-    let hops = engine.scenario().stop.hops;
-    let mut cmd = Command::ZERO;
-    // Count periods instead of summing floats, so the loop's clock does not drift.
-    let t0 = state.t;
-    let mut k: u64 = 0;
+    let hops = stepper.engine().scenario().stop.hops;
     loop {
-        if hops.is_some_and(|h| state.liftoffs >= h) {
+        if hops.is_some_and(|h| stepper.state().liftoffs >= h) {
             return Ok(StopReason::Hops);
         }
-        if state.t >= t_end - 1e-12 {
+        if stepper.state().t >= t_end - 1e-12 {
             return Ok(StopReason::Time);
         }
-        let m = measure(engine, sensors, state, &cmd);
-        cmd = controller(&m);
-        if !cmd.is_finite() {
-            cmd = Command::ZERO;
-        }
-        k += 1;
-        let t_next = t0 + k as f64 * period;
-        engine.step_period(state, cmd, t_next - state.t, observer)?;
-        state.t = t_next;
+        let (m, _) = stepper.measurement();
+        let cmd = controller(&m);
+        stepper.step_observed(cmd, observer)?;
     }
 }

@@ -12,7 +12,7 @@ use nalgebra::{Vector2, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::integrator::{first_falling_crossing, DenseStep, Dopri5};
-use crate::params::SimParams;
+use crate::params::{FidelityMode, SimParams};
 use crate::plant::{Command, Evaluation, Plant};
 use crate::scenario::Scenario;
 use crate::state::{Phase, SimState, StateVector, STATE_LEN};
@@ -150,6 +150,11 @@ impl Engine {
         &self.model
     }
 
+    /// The model, shared.
+    pub fn model_arc(&self) -> Arc<HoppyModel> {
+        self.model.clone()
+    }
+
     /// The settings.
     pub fn params(&self) -> &SimParams {
         &self.params
@@ -244,8 +249,49 @@ impl Engine {
             let phase = state.phase;
             let event_value = |ev: &Evaluation| match phase {
                 Phase::Flight => ev.toe.z - ground - terrain.height_at(ev.toe.x, ev.toe.y),
-                Phase::Stance { .. } => ev.liftoff_force.unwrap_or(f64::NAN) - threshold,
+                Phase::Stance { armed: true, .. } => {
+                    ev.liftoff_force.unwrap_or(f64::NAN) - threshold
+                }
+                Phase::Stance { armed: false, .. } => ev.grf.map_or(f64::NAN, |f| f[1]),
             };
+            let (dy0, mut g0) = match fsal.take() {
+                Some(v) => v,
+                None => {
+                    let cmd = law(state.t, &state.y, &phase);
+                    let ext = Vector3::from(scenario.kick_force(state.t));
+                    let ev = plant.evaluate(&state.y, &phase, &cmd, &ext);
+                    (ev.dy, event_value(&ev))
+                }
+            };
+            // A command that jumps at a period boundary can put the state past its event
+            // already: the normal force below the liftoff threshold, or the toe below ground
+            // (not right after liftoff, where it starts at zero height).
+            let violated = match phase {
+                Phase::Stance { .. } => g0 <= 0.0,
+                Phase::Flight => !just_lifted && g0 < 0.0,
+            };
+            if violated {
+                tracing::trace!(
+                    t = state.t,
+                    g0,
+                    ?phase,
+                    "event condition holds at step start"
+                );
+                let applied = self.apply_event(
+                    state,
+                    law,
+                    observer,
+                    false,
+                    &mut events_here,
+                    &mut last_event_t,
+                )?;
+                if applied {
+                    just_lifted = state.phase == Phase::Flight;
+                    fsal = None;
+                    continue;
+                }
+                // The stance goes on: integrate it.
+            }
             let last = std::cell::Cell::new(None::<Evaluation>);
             let mut rhs = |t: f64, y: &StateVector| -> StateVector {
                 let cmd = law(t, y, &phase);
@@ -253,14 +299,6 @@ impl Engine {
                 let ev = plant.evaluate(y, &phase, &cmd, &ext);
                 last.set(Some(ev));
                 ev.dy
-            };
-            let (dy0, mut g0) = match fsal.take() {
-                Some(v) => v,
-                None => {
-                    let dy = rhs(state.t, &state.y);
-                    let ev = last.get().map_or(f64::NAN, |e| event_value(&e));
-                    (dy, ev)
-                }
             };
             self.integrator.h_next = state.h_next;
             let step = self
@@ -333,6 +371,22 @@ impl Engine {
                     state.t = step.t1;
                     state.y = step.y1;
                     fsal = Some((step.dy1, g1));
+                    if let Phase::Stance {
+                        pf,
+                        t_touchdown,
+                        armed: false,
+                    } = phase
+                    {
+                        let lift = last.get().and_then(|e| e.liftoff_force);
+                        if lift.is_some_and(|f| f > threshold) {
+                            state.phase = Phase::Stance {
+                                pf,
+                                t_touchdown,
+                                armed: true,
+                            };
+                            fsal = lift.map(|f| (step.dy1, f - threshold));
+                        }
+                    }
                     if self.params.project_constraint {
                         if let Some(pf) = phase.foothold() {
                             if project_onto_constraint(&plant, &mut state.y, &pf) {
@@ -346,33 +400,18 @@ impl Engine {
                     }
                 }
                 Some(te) => {
+                    tracing::trace!(te, t0 = step.t0, t1 = step.t1, g0, g1, ?phase, "event");
                     state.t = te;
                     state.y = step.eval(te);
-                    if te == last_event_t {
-                        events_here += 1;
-                    } else {
-                        events_here = 1;
-                        last_event_t = te;
-                    }
-                    if events_here > self.params.max_events_per_instant {
-                        return Err(SimError::Chattering {
-                            t: te,
-                            events: events_here,
-                        });
-                    }
-                    match phase {
-                        Phase::Flight => {
-                            let lifts_at_once = self.touchdown(state, law, observer);
-                            if lifts_at_once {
-                                self.liftoff(state, observer);
-                                just_lifted = true;
-                            }
-                        }
-                        Phase::Stance { .. } => {
-                            self.liftoff(state, observer);
-                            just_lifted = true;
-                        }
-                    }
+                    self.apply_event(
+                        state,
+                        law,
+                        observer,
+                        true,
+                        &mut events_here,
+                        &mut last_event_t,
+                    )?;
+                    just_lifted = phase != state.phase && state.phase == Phase::Flight;
                 }
             }
         }
@@ -380,6 +419,81 @@ impl Engine {
             return Ok(StopReason::Hops);
         }
         Ok(StopReason::Time)
+    }
+
+    /// Counts events at one instant; too many is chattering.
+    fn count_event(
+        &self,
+        t: f64,
+        events_here: &mut usize,
+        last_event_t: &mut f64,
+    ) -> Result<(), SimError> {
+        // Events this close together are one instant for the integrator (the event
+        // tolerance is far smaller).
+        if (t - *last_event_t).abs() < 1e-9 {
+            *events_here += 1;
+        } else {
+            *events_here = 1;
+            *last_event_t = t;
+        }
+        if *events_here > self.params.max_events_per_instant {
+            return Err(SimError::Chattering {
+                t,
+                events: *events_here,
+            });
+        }
+        Ok(())
+    }
+
+    /// Applies the event of the current phase at the current state: touchdown, or liftoff if
+    /// the freed toe would not accelerate into the ground. Otherwise the stance goes on with
+    /// liftoff disarmed: the two-constraint contact sticks tangentially, so its normal force can
+    /// fall below the threshold (even below zero) while a free toe would still fall; staying in
+    /// contact is then the consistent choice, and it avoids touchdown/liftoff chattering.
+    ///
+    /// Reference mode keeps the original's rule for a liftoff found as a crossing inside a step
+    /// (`crossing`): it lifts off whatever the toe would do, as the original does.
+    /// Returns true if the phase changed.
+    fn apply_event<L, O>(
+        &self,
+        state: &mut SimState,
+        law: &mut L,
+        observer: &mut O,
+        crossing: bool,
+        events_here: &mut usize,
+        last_event_t: &mut f64,
+    ) -> Result<bool, SimError>
+    where
+        L: FnMut(f64, &StateVector, &Phase) -> Command,
+        O: Observer + ?Sized,
+    {
+        match state.phase {
+            Phase::Flight => {
+                self.count_event(state.t, events_here, last_event_t)?;
+                self.touchdown(state, observer);
+                Ok(true)
+            }
+            Phase::Stance {
+                pf, t_touchdown, ..
+            } => {
+                let cmd = law(state.t, &state.y, &state.phase);
+                let ext = Vector3::from(self.scenario.kick_force(state.t));
+                let as_original = crossing && self.params.mode == FidelityMode::Reference;
+                if as_original || self.plant().free_toe_acceleration_z(&state.y, &cmd, &ext) >= 0.0
+                {
+                    self.count_event(state.t, events_here, last_event_t)?;
+                    self.liftoff(state, observer);
+                    Ok(true)
+                } else {
+                    state.phase = Phase::Stance {
+                        pf,
+                        t_touchdown,
+                        armed: false,
+                    };
+                    Ok(false)
+                }
+            }
+        }
     }
 
     /// Advances one control period of length `dt` holding `cmd` (zero-order hold), with events
@@ -449,13 +563,8 @@ impl Engine {
         any
     }
 
-    /// Applies touchdown at the current state; returns true when the stance would start with a
-    /// normal force already below the liftoff threshold (the leg leaves at once).
-    fn touchdown<L, O>(&mut self, state: &mut SimState, law: &mut L, observer: &mut O) -> bool
-    where
-        L: FnMut(f64, &StateVector, &Phase) -> Command,
-        O: Observer + ?Sized,
-    {
+    /// Applies touchdown at the current state: the impact map and the start of the stance.
+    fn touchdown<O: Observer + ?Sized>(&self, state: &mut SimState, observer: &mut O) {
         let plant = Plant::new(&self.model, &self.params);
         let q = state.q();
         let dq = state.dq();
@@ -469,6 +578,7 @@ impl Engine {
         state.phase = Phase::Stance {
             pf: pf.into(),
             t_touchdown: state.t,
+            armed: false,
         };
         let ev = Event::Touchdown {
             t: state.t,
@@ -480,16 +590,9 @@ impl Engine {
             energy_loss: loss,
         };
         observer.on_event(&ev, state);
-        let cmd = law(state.t, &state.y, &state.phase);
-        let ext = Vector3::from(self.scenario.kick_force(state.t));
-        let fz = plant
-            .evaluate(&state.y, &state.phase, &cmd, &ext)
-            .liftoff_force
-            .unwrap_or(f64::NAN);
-        fz.is_finite() && fz <= self.model.params().contact.liftoff_force
     }
 
-    fn liftoff<O: Observer + ?Sized>(&mut self, state: &mut SimState, observer: &mut O) {
+    fn liftoff<O: Observer + ?Sized>(&self, state: &mut SimState, observer: &mut O) {
         state.liftoffs += 1;
         state.phase = Phase::Flight;
         let ev = Event::Liftoff {

@@ -104,7 +104,7 @@ pub struct HopObserver<'m> {
     /// The model.
     pub model: &'m HoppyModel,
     /// The tracker.
-    pub tracker: HopTracker,
+    pub tracker: &'m mut HopTracker,
 }
 
 impl Observer for HopObserver<'_> {
@@ -122,7 +122,7 @@ impl Observer for HopObserver<'_> {
                 };
                 let (z0, v0) = at(t0);
                 let (z1, _) = at(t1);
-                let tr = &mut self.tracker;
+                let tr = &mut *self.tracker;
                 tr.apex = tr.apex.max(z0).max(z1);
                 // An interior maximum: the hip's vertical rate falls through zero.
                 if v0 > 0.0 {
@@ -149,7 +149,7 @@ impl Observer for HopObserver<'_> {
     }
 
     fn on_event(&mut self, event: &Event, state: &SimState) {
-        let tr = &mut self.tracker;
+        let tr = &mut *self.tracker;
         match *event {
             Event::Touchdown {
                 t, hop, dq1_after, ..

@@ -16,14 +16,16 @@ pub mod run;
 pub mod scenario;
 pub mod sensors;
 pub mod state;
+pub mod stepper;
 
 pub use engine::{Engine, Event, Observer, StepView, StopReason};
 pub use hop_table::{HopObserver, HopRecord, HopTracker, HOP_COLUMNS};
 pub use params::{FidelityMode, Friction, SimParams};
 pub use plant::{ActuatorOutput, Command, Evaluation, Plant};
-pub use sensors::{Measurement, SensorModel, SensorParams};
 pub use scenario::{Kick, Obstacle, Scenario, StopCondition, Terrain};
+pub use sensors::{Measurement, SensorModel, SensorParams};
 pub use state::{Energy, Phase, SimState};
+pub use stepper::{ContactEvent, StepOutcome, Stepper};
 
 /// Errors of the simulator.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -31,7 +31,9 @@ impl std::str::FromStr for FidelityMode {
             "physical" => Ok(Self::Physical),
             other => Err(SimError::BadParameter {
                 name: "mode",
-                reason: format!("unknown fidelity mode `{other}` (expected `reference` or `physical`)"),
+                reason: format!(
+                    "unknown fidelity mode `{other}` (expected `reference` or `physical`)"
+                ),
             }),
         }
     }

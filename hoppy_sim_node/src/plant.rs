@@ -58,7 +58,8 @@ pub struct Evaluation {
     /// Toe position (world, m).
     pub toe: Vector3<f64>,
     /// The normal force that decides liftoff (N), in stance: with the unsaturated command in
-    /// reference mode (as the original's event function), the applied one in physical mode.
+    /// reference mode (as the original's event function; a negative applied force also counts
+    /// as liftoff there), the applied one in physical mode.
     pub liftoff_force: Option<f64>,
 }
 
@@ -191,6 +192,7 @@ impl<'a> Plant<'a> {
             Some(c) => {
                 let solver = ConstrainedSolver::new(&a, &c.jacobian);
                 let (ddq, f) = solver.solve(&rhs, &c.jdot_dq);
+                let threshold = self.model.params().contact.liftoff_force;
                 let lift = if self.params.mode == FidelityMode::Reference
                     && act.torque != act.torque_unsaturated
                 {
@@ -198,7 +200,11 @@ impl<'a> Plant<'a> {
                     let mut r2 = rhs;
                     r2[2] += act.torque_unsaturated[0] - act.torque[0];
                     r2[3] += act.torque_unsaturated[1] - act.torque[1];
-                    solver.solve(&r2, &c.jdot_dq).1[1]
+                    let quirk = solver.solve(&r2, &c.jdot_dq).1[1];
+                    // The original's rule, except that the ground never pulls: a negative
+                    // applied normal force ends the stance too (the original's own controller
+                    // never gets there; others can).
+                    quirk.min(f[1] + threshold)
                 } else {
                     f[1]
                 };
@@ -218,6 +224,21 @@ impl<'a> Plant<'a> {
             toe: terms.toe_position,
             liftoff_force,
         }
+    }
+
+    /// Vertical acceleration of the toe if the leg were in flight at this state (m/s^2): a
+    /// liftoff is consistent only if the free toe does not accelerate into the ground.
+    pub fn free_toe_acceleration_z(
+        &self,
+        y: &StateVector,
+        cmd: &Command,
+        ext: &Vector3<f64>,
+    ) -> f64 {
+        let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
+        let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
+        let ev = self.evaluate(y, &Phase::Flight, cmd, ext);
+        let ddq: Vector4<f64> = ev.dy.fixed_rows::<4>(4).into_owned();
+        (self.model.toe_jacobian(&q) * ddq + self.model.toe_jdot_dq(&q, &dq)).z
     }
 
     /// Inelastic impact at touchdown with foothold `pf` (spec section 4): returns the post-impact

@@ -54,20 +54,22 @@ where
     L: FnMut(f64, &StateVector, &Phase) -> Command,
 {
     let mut state = engine.initial_state();
-    let model = engine.model().clone();
+    let model = engine.model_arc();
+    let mut tracker = HopTracker::new(&model, &state);
     let mut rec = Recorder {
         hops: HopObserver {
             model: &model,
-            tracker: HopTracker::new(&model, &state),
+            tracker: &mut tracker,
         },
         events: Vec::new(),
         extra,
     };
     let t_end = engine.scenario().stop.end_time();
     let stop = engine.advance(&mut state, t_end, true, law, &mut rec)?;
+    let events = rec.events;
     Ok(RunResult {
-        hops: rec.hops.tracker.table(),
-        events: rec.events,
+        hops: tracker.table(),
+        events,
         final_state: state,
         stop,
         stats: engine.stats(),

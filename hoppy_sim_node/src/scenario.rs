@@ -55,7 +55,9 @@ impl Obstacle {
             return 0.0;
         }
         let rise = if self.ramp_rad > 0.0 {
-            ((a - lo) / self.ramp_rad).min((hi - a) / self.ramp_rad).min(1.0)
+            ((a - lo) / self.ramp_rad)
+                .min((hi - a) / self.ramp_rad)
+                .min(1.0)
         } else {
             1.0
         };
@@ -169,10 +171,9 @@ impl Scenario {
             }
         }
         for k in &self.kicks {
-            if !(k.t.is_finite() && k.t >= 0.0)
-                || !(k.duration.is_finite() && k.duration >= 0.0)
-                || k.force.iter().any(|f| !f.is_finite())
-            {
+            let times_ok =
+                k.t.is_finite() && k.t >= 0.0 && k.duration.is_finite() && k.duration >= 0.0;
+            if !times_ok || k.force.iter().any(|f| !f.is_finite()) {
                 return bad(
                     "kicks",
                     format!("kick {k:?} needs t >= 0, duration >= 0 and a finite force"),
@@ -271,7 +272,11 @@ mod tests {
         assert!(e.to_string().contains("kicks"), "{e}");
         let mut s = Scenario::default();
         s.stop.hops = Some(0);
-        assert!(s.validate().expect_err("0 hops").to_string().contains("stop.hops"));
+        assert!(s
+            .validate()
+            .expect_err("0 hops")
+            .to_string()
+            .contains("stop.hops"));
     }
 
     #[test]

@@ -54,14 +54,21 @@ impl SensorParams {
                 format!("must be at least 1, got {}", self.gantry_counts_per_rev),
             );
         }
-        if self.position_noise.iter().any(|s| !s.is_finite() || *s < 0.0) {
+        if self
+            .position_noise
+            .iter()
+            .any(|s| !s.is_finite() || *s < 0.0)
+        {
             return bad(
                 "sensors.position_noise",
                 format!("must be finite and >= 0, got {:?}", self.position_noise),
             );
         }
         if !(self.force_noise.is_finite() && self.force_noise >= 0.0) {
-            return bad("sensors.force_noise", format!("must be >= 0, got {}", self.force_noise));
+            return bad(
+                "sensors.force_noise",
+                format!("must be >= 0, got {}", self.force_noise),
+            );
         }
         if !self.contact_threshold.is_finite() {
             return bad("sensors.contact_threshold", "must be finite".into());
@@ -139,12 +146,14 @@ impl SensorModel {
     /// A sensor model for `model` sampled every `period` seconds.
     pub fn new(model: &HoppyModel, params: SensorParams, period: f64) -> Result<Self, SimError> {
         params.validate()?;
-        let f = FilteredDerivative::new(params.velocity_filter_cutoff, period, Discretization::Tustin)
-            .map_err(|e| {
-            SimError::BadParameter {
-                name: "sensors.velocity_filter_cutoff",
-                reason: e.to_string(),
-            }
+        let f = FilteredDerivative::new(
+            params.velocity_filter_cutoff,
+            period,
+            Discretization::Tustin,
+        )
+        .map_err(|e| SimError::BadParameter {
+            name: "sensors.velocity_filter_cutoff",
+            reason: e.to_string(),
         })?;
         let cpr = |a| model.params().encoder(a).counts_per_joint_rev;
         Ok(Self {

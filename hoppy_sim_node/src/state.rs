@@ -21,6 +21,10 @@ pub enum Phase {
         pf: [f64; 3],
         /// Touchdown time (s).
         t_touchdown: f64,
+        /// The normal force has been above the liftoff threshold in this stance. Until then
+        /// only a pulling ground (negative normal force) ends the stance: liftoff is a
+        /// downward crossing of the threshold, as the original's event detection has it.
+        armed: bool,
     },
 }
 
@@ -81,7 +85,8 @@ impl Energy {
 
     /// The net change of mechanical energy these flows predict.
     pub fn net_mechanical(&self) -> f64 {
-        self.actuator_work - self.back_emf_loss + self.spring_work - self.friction_loss
+        self.actuator_work - self.back_emf_loss + self.spring_work
+            - self.friction_loss
             - self.impact_loss
             + self.kick_work
     }

@@ -40,16 +40,31 @@ fn fifteen_hops_complete_with_a_periodic_gait() {
     for h in &r.hops {
         let st = h.stance_s.expect("every hop lifts off");
         assert!(st > 0.05 && st < 0.6, "stance {st} s of hop {}", h.hop);
-        assert!(h.peak_grf_z_n > 10.0, "peak force {} of hop {}", h.peak_grf_z_n, h.hop);
+        assert!(
+            h.peak_grf_z_n > 10.0,
+            "peak force {} of hop {}",
+            h.peak_grf_z_n,
+            h.hop
+        );
     }
     // After the transient, consecutive hops look alike (periodic gait).
     let tail = &r.hops[8..];
     for w in tail.windows(2) {
         let (a, b) = (&w[0], &w[1]);
         let ds = (a.stance_s.unwrap_or(0.0) - b.stance_s.unwrap_or(0.0)).abs();
-        assert!(ds < 0.02, "stance varies by {ds} s between hops {} and {}", a.hop, b.hop);
+        assert!(
+            ds < 0.02,
+            "stance varies by {ds} s between hops {} and {}",
+            a.hop,
+            b.hop
+        );
         let da = (a.apex_hip_height_m - b.apex_hip_height_m).abs();
-        assert!(da < 0.01, "apex varies by {da} m between hops {} and {}", a.hop, b.hop);
+        assert!(
+            da < 0.01,
+            "apex varies by {da} m between hops {} and {}",
+            a.hop,
+            b.hop
+        );
     }
     // The gait moves forward: the boom turns one way, steadily.
     let speeds: Vec<f64> = tail.iter().filter_map(|h| h.liftoff_speed_mps).collect();
@@ -130,7 +145,10 @@ fn touchdown_times_converge_as_the_tolerance_tightens() {
     let d_loose = diff(&loose, &tight);
     let d_mid = diff(&mid, &tight);
     assert!(d_mid < d_loose || d_loose < 1e-9, "{d_mid} vs {d_loose}");
-    assert!(d_mid < 1e-5, "rtol 1e-8 touchdowns differ by {d_mid} s from rtol 1e-11");
+    assert!(
+        d_mid < 1e-5,
+        "rtol 1e-8 touchdowns differ by {d_mid} s from rtol 1e-11"
+    );
 }
 
 #[test]
@@ -140,7 +158,11 @@ fn touchdown_is_localised_on_the_ground() {
     let r = common::run_reference(SimParams::default(), Scenario::default(), &mut ());
     for e in &r.events {
         if let Event::Touchdown { pf, t, .. } = e {
-            assert!(pf[2].abs() < 1e-9, "toe at {} m at touchdown t = {t}", pf[2]);
+            assert!(
+                pf[2].abs() < 1e-9,
+                "toe at {} m at touchdown t = {t}",
+                pf[2]
+            );
         }
     }
     let _ = engine;

@@ -71,8 +71,7 @@ impl Default for Tolerances {
 impl Tolerances {
     /// Checks that both tolerances are finite and positive.
     pub fn validate(&self) -> Result<(), IntegrationError> {
-        if !(self.rtol.is_finite() && self.rtol > 0.0 && self.atol.is_finite() && self.atol > 0.0)
-        {
+        if !(self.rtol.is_finite() && self.rtol > 0.0 && self.atol.is_finite() && self.atol > 0.0) {
             return Err(IntegrationError::BadTolerance {
                 rtol: self.rtol,
                 atol: self.atol,
@@ -117,9 +116,7 @@ impl<const N: usize> DenseStep<N> {
         let theta = ((t - self.t0) / h).clamp(0.0, 1.0);
         let theta1 = 1.0 - theta;
         self.r[0]
-            + (self.r[1]
-                + (self.r[2] + (self.r[3] + self.r[4] * theta1) * theta) * theta1)
-                * theta
+            + (self.r[1] + (self.r[2] + (self.r[3] + self.r[4] * theta1) * theta) * theta1) * theta
     }
 }
 

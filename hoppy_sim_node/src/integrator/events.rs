@@ -17,7 +17,7 @@ pub fn first_falling_crossing<G: FnMut(f64) -> f64>(
     samples: usize,
     t_tol: f64,
 ) -> Option<f64> {
-    if !(g0 > 0.0) {
+    if g0.is_nan() || g0 <= 0.0 {
         return None;
     }
     let n = samples.max(1);
@@ -104,8 +104,8 @@ mod tests {
 
     #[test]
     fn finds_sine_root_to_tolerance() {
-        let t = first_falling_crossing(|t: f64| t.cos(), 0.0, 3.0, 1.0, 1, 1e-13)
-            .expect("crossing");
+        let t =
+            first_falling_crossing(|t: f64| t.cos(), 0.0, 3.0, 1.0, 1, 1e-13).expect("crossing");
         assert!((t - std::f64::consts::FRAC_PI_2).abs() < 1e-12, "{t}");
         assert!(t.cos() <= 0.0);
     }

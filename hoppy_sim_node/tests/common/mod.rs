@@ -14,9 +14,7 @@ pub fn model() -> Arc<HoppyModel> {
 }
 
 /// The reference controller as a continuous control law.
-pub fn reference_law(
-    model: Arc<HoppyModel>,
-) -> impl FnMut(f64, &StateVector, &Phase) -> Command {
+pub fn reference_law(model: Arc<HoppyModel>) -> impl FnMut(f64, &StateVector, &Phase) -> Command {
     let ctrl = ReferenceController::new(&model, ReferenceGains::default());
     move |t, y, phase| {
         let q = y.fixed_rows::<4>(0).into_owned();

@@ -1,0 +1,195 @@
+//! The fixed-rate simulation loop, one control period at a time, shared by the in-process
+//! closed loop and the ROS node (so both produce the same trajectory from the same commands).
+//!
+//! Each period: [`Stepper::measurement`] reads the sensors at the period's start (once: the
+//! noise generator advances once per period), the caller obtains a command for that
+//! measurement, and [`Stepper::step`] holds the command over the period.
+
+use crate::engine::{Engine, Event, Observer, StepView};
+use crate::hop_table::{HopObserver, HopRecord, HopTracker};
+use crate::plant::Command;
+use crate::sensors::{Measurement, SensorModel};
+use crate::state::SimState;
+use crate::SimError;
+
+/// What happened during one period.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepOutcome {
+    /// Hybrid events (true touchdowns and liftoffs, kicks), in order.
+    pub events: Vec<Event>,
+    /// Hops completed (liftoff) in this period.
+    pub completed_hops: Vec<HopRecord>,
+}
+
+/// Observer collecting the period's events and the hop table, and passing everything on.
+struct PeriodObserver<'m, 'x> {
+    hops: HopObserver<'m>,
+    events: Vec<Event>,
+    extra: &'x mut dyn Observer,
+}
+
+impl Observer for PeriodObserver<'_, '_> {
+    fn on_step(&mut self, view: &mut StepView<'_>) {
+        self.hops.on_step(view);
+        self.extra.on_step(view);
+    }
+    fn on_event(&mut self, event: &Event, state: &SimState) {
+        self.events.push(*event);
+        self.hops.on_event(event, state);
+        self.extra.on_event(event, state);
+    }
+}
+
+/// Sensed contact transitions, as `/contact` reports them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ContactEvent {
+    /// No transition at this sample.
+    None,
+    /// First sample in contact.
+    Touchdown,
+    /// First sample out of contact.
+    Liftoff,
+}
+
+/// The fixed-rate loop.
+pub struct Stepper {
+    engine: Engine,
+    state: SimState,
+    sensors: SensorModel,
+    period_ns: u64,
+    k: u64,
+    held: Command,
+    tracker: HopTracker,
+    measured: Option<Measurement>,
+    sensed_contact: bool,
+    sensed_hops: u32,
+}
+
+impl Stepper {
+    /// A loop over `engine` from its scenario's start state, with control period `period_ns`.
+    pub fn new(engine: Engine, sensors: SensorModel, period_ns: u64) -> Result<Self, SimError> {
+        if period_ns == 0 {
+            return Err(SimError::BadParameter {
+                name: "period",
+                reason: "the control period must be positive".into(),
+            });
+        }
+        let state = engine.initial_state();
+        let tracker = HopTracker::new(engine.model(), &state);
+        Ok(Self {
+            engine,
+            state,
+            sensors,
+            period_ns,
+            k: 0,
+            held: Command::ZERO,
+            tracker,
+            measured: None,
+            sensed_contact: false,
+            sensed_hops: 0,
+        })
+    }
+
+    /// The engine.
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
+    /// The state.
+    pub fn state(&self) -> &SimState {
+        &self.state
+    }
+
+    /// Index of the current period.
+    pub fn period_index(&self) -> u64 {
+        self.k
+    }
+
+    /// Time of the current period's start (ns), exactly `k * period`.
+    pub fn t_ns(&self) -> u64 {
+        self.k * self.period_ns
+    }
+
+    /// Control period (ns).
+    pub fn period_ns(&self) -> u64 {
+        self.period_ns
+    }
+
+    /// The command held over the last period.
+    pub fn held_command(&self) -> Command {
+        self.held
+    }
+
+    /// The hop table so far.
+    pub fn hop_table(&self) -> Vec<HopRecord> {
+        self.tracker.table()
+    }
+
+    /// Hops counted by the sensed contact (touchdowns seen by the sensor).
+    pub fn sensed_hops(&self) -> u32 {
+        self.sensed_hops
+    }
+
+    /// The sensor reading at the start of the current period (computed once per period) and
+    /// the sensed contact transition it shows.
+    pub fn measurement(&mut self) -> (Measurement, ContactEvent) {
+        if let Some(m) = self.measured {
+            return (m, ContactEvent::None);
+        }
+        let m =
+            crate::closed_loop::measure(&self.engine, &mut self.sensors, &self.state, &self.held);
+        self.measured = Some(m);
+        let ev = match (self.sensed_contact, m.in_contact) {
+            (false, true) => {
+                self.sensed_hops += 1;
+                ContactEvent::Touchdown
+            }
+            (true, false) => ContactEvent::Liftoff,
+            _ => ContactEvent::None,
+        };
+        self.sensed_contact = m.in_contact;
+        (m, ev)
+    }
+
+    /// Holds `cmd` over the current period and advances to the next. A non-finite command is
+    /// replaced by zero volts.
+    pub fn step(&mut self, cmd: Command) -> Result<StepOutcome, SimError> {
+        self.step_observed(cmd, &mut ())
+    }
+
+    /// [`Self::step`], with `extra` seeing the trajectory.
+    pub fn step_observed(
+        &mut self,
+        cmd: Command,
+        extra: &mut dyn Observer,
+    ) -> Result<StepOutcome, SimError> {
+        if self.measured.is_none() {
+            // Keep the sensor and contact bookkeeping in step even if nobody read them.
+            let _ = self.measurement();
+        }
+        let cmd = if cmd.is_finite() { cmd } else { Command::ZERO };
+        let t_next = (self.k + 1) * self.period_ns;
+        let dt = t_next as f64 * 1e-9 - self.state.t;
+        let model = self.engine.model_arc();
+        let before = self.tracker.hops.len();
+        let mut obs = PeriodObserver {
+            hops: HopObserver {
+                model: &model,
+                tracker: &mut self.tracker,
+            },
+            events: Vec::new(),
+            extra,
+        };
+        self.engine
+            .step_period(&mut self.state, cmd, dt, &mut obs)?;
+        let events = obs.events;
+        self.state.t = t_next as f64 * 1e-9;
+        self.held = cmd;
+        self.k += 1;
+        self.measured = None;
+        Ok(StepOutcome {
+            completed_hops: self.tracker.hops[before..].to_vec(),
+            events,
+        })
+    }
+}
