@@ -49,15 +49,45 @@ pub(crate) struct Spin {
     stop: Arc<AtomicBool>,
 }
 
-fn to_values(params: &[rcl::Parameter]) -> Vec<(String, Option<ParamValue>)> {
+/// Wire parameters to store values; `Err(reason)` for an unknown type code.
+fn to_values(params: &[rcl::Parameter]) -> Vec<(String, Result<Option<ParamValue>, String>)> {
     params
         .iter()
-        .map(|p| {
-            // An unknown type code is treated like "not set" (rejected by the store).
-            let v = ParamValue::from_wire(&p.value).unwrap_or(None);
-            (p.name.clone(), v)
+        .map(|p| (p.name.clone(), ParamValue::from_wire(&p.value)))
+        .collect()
+}
+
+fn set_each(store: &ParamStore, params: &[rcl::Parameter]) -> Vec<rcl::SetParametersResult> {
+    to_values(params)
+        .into_iter()
+        .map(|(name, value)| match value {
+            Ok(v) => store
+                .set_values(&[(name, v)])
+                .into_iter()
+                .next()
+                .unwrap_or_default(),
+            Err(reason) => rcl::SetParametersResult {
+                successful: false,
+                reason,
+            },
         })
         .collect()
+}
+
+fn set_all(store: &ParamStore, params: &[rcl::Parameter]) -> rcl::SetParametersResult {
+    let mut values = Vec::with_capacity(params.len());
+    for (name, value) in to_values(params) {
+        match value {
+            Ok(v) => values.push((name, v)),
+            Err(reason) => {
+                return rcl::SetParametersResult {
+                    successful: false,
+                    reason: format!("{name}: {reason}"),
+                }
+            }
+        }
+    }
+    store.set_atomically(&values)
 }
 
 fn io_err(what: &str, e: std::io::Error) -> RosError {
@@ -193,11 +223,11 @@ impl Spin {
                 .collect(),
         });
         serve!(s.set, "set_parameters", |req| SetParametersResponse {
-            results: p.set_values(&to_values(&req.parameters)),
+            results: set_each(p, &req.parameters),
         });
         serve!(s.set_atomically, "set_parameters_atomically", |req| {
             SetParametersAtomicallyResponse {
-                result: p.set_atomically(&to_values(&req.parameters)),
+                result: set_all(p, &req.parameters),
             }
         });
         serve!(s.describe, "describe_parameters", |req| {

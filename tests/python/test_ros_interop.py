@@ -157,12 +157,14 @@ def test_parameters_list_get_set_describe(talker, dp):
         "unknown": set_one("nope", rp.ParameterValue(type=1, bool_value=True)),
         "step": set_one("count", rp.ParameterValue(type=2, integer_value=11)),
         "sim time": set_one("use_sim_time", rp.ParameterValue(type=1, bool_value=True)),
+        "bad type code": set_one("gain", rp.ParameterValue(type=42, double_value=1.0)),
     }
     for what, r in rejected.items():
         assert not r.successful and r.reason, what
     assert "7 is not allowed" in rejected["validator"].reason
     assert "read-only" in rejected["read-only"].reason
     assert "not declared" in rejected["unknown"].reason
+    assert "type code 42" in rejected["bad type code"].reason
     assert _value(pc.call("get_parameters", names=["gain"]).values[0]) == 2.5, "unchanged"
 
     atomic = pc.call(
