@@ -270,6 +270,9 @@ enum State {
 /// ```
 pub struct BagWriter {
     dir: PathBuf,
+    /// Rewrites metadata.yaml off the recording thread (a rename over an existing file can
+    /// block for milliseconds on ext4).
+    meta: Option<MetaThread>,
     stem: String,
     options: WriterOptions,
     topics: Vec<TopicState>,
@@ -318,6 +321,7 @@ impl BagWriter {
             .filter(|n| !n.is_empty() && n != "." && n != "..")
             .unwrap_or_else(|| "bag".to_owned());
         let mut me = Self {
+            meta: None,
             dir,
             stem,
             options,
@@ -328,7 +332,8 @@ impl BagWriter {
         };
         let file = me.open_file(0)?;
         me.state = State::Open(Box::new(file));
-        me.write_metadata()?;
+        write_metadata_file(&me.dir, &me.metadata().to_yaml())?;
+        me.meta = Some(MetaThread::spawn(me.dir.clone())?);
         Ok(me)
     }
 
@@ -424,7 +429,11 @@ impl BagWriter {
         self.check_open()?;
         let r = self.close_file().and_then(|()| {
             self.state = State::Finished;
-            self.write_metadata()
+            // Wait for queued rewrites, then write the final metadata here.
+            if let Some(meta) = self.meta.take() {
+                meta.join()?;
+            }
+            write_metadata_file(&self.dir, &self.metadata().to_yaml())
         });
         self.guard(r)?;
         Ok(self.metadata())
@@ -640,13 +649,93 @@ impl BagWriter {
         }
     }
 
-    /// Writes metadata.yaml atomically (temporary file, then rename).
+    /// Queues a rewrite of metadata.yaml with what is committed now.
     fn write_metadata(&self) -> Result<()> {
         let text = self.metadata().to_yaml();
-        let tmp = self.dir.join(".metadata.yaml.tmp");
-        std::fs::write(&tmp, text).map_err(io_err("write", &tmp))?;
-        let dst = self.dir.join(METADATA_FILE);
-        std::fs::rename(&tmp, &dst).map_err(io_err("rename", &dst))
+        match &self.meta {
+            Some(meta) => meta.send(text),
+            None => write_metadata_file(&self.dir, &text),
+        }
+    }
+}
+
+/// Writes metadata.yaml atomically (temporary file, then rename).
+fn write_metadata_file(dir: &Path, text: &str) -> Result<()> {
+    let tmp = dir.join(".metadata.yaml.tmp");
+    std::fs::write(&tmp, text).map_err(io_err("write", &tmp))?;
+    let dst = dir.join(METADATA_FILE);
+    std::fs::rename(&tmp, &dst).map_err(io_err("rename", &dst))
+}
+
+/// A thread that writes the latest queued metadata text; its first error is reported on
+/// the next send or on join.
+struct MetaThread {
+    tx: Option<std::sync::mpsc::Sender<String>>,
+    handle: Option<std::thread::JoinHandle<Result<()>>>,
+    failed: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl MetaThread {
+    fn spawn(dir: PathBuf) -> Result<Self> {
+        let (tx, rx) = std::sync::mpsc::channel::<String>();
+        let failed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let flag = failed.clone();
+        let handle = std::thread::Builder::new()
+            .name("bag-metadata".into())
+            .spawn(move || {
+                while let Ok(mut text) = rx.recv() {
+                    // Only the newest snapshot matters.
+                    while let Ok(newer) = rx.try_recv() {
+                        text = newer;
+                    }
+                    if let Err(e) = write_metadata_file(&dir, &text) {
+                        flag.store(true, std::sync::atomic::Ordering::Release);
+                        return Err(e);
+                    }
+                }
+                Ok(())
+            })
+            .map_err(io_err("spawn metadata thread for", PathBuf::new()))?;
+        Ok(Self {
+            tx: Some(tx),
+            handle: Some(handle),
+            failed,
+        })
+    }
+
+    fn send(&self, text: String) -> Result<()> {
+        let dead = self.failed.load(std::sync::atomic::Ordering::Acquire)
+            || self.tx.as_ref().is_none_or(|tx| tx.send(text).is_err());
+        if dead {
+            return Err(Error::Io {
+                action: "rewrite",
+                path: PathBuf::from(METADATA_FILE),
+                source: std::io::Error::other("metadata writer thread failed"),
+            });
+        }
+        Ok(())
+    }
+
+    fn join(mut self) -> Result<()> {
+        self.tx = None;
+        match self.handle.take().map(|h| h.join()) {
+            Some(Ok(r)) => r,
+            Some(Err(_)) => Err(Error::Io {
+                action: "rewrite",
+                path: PathBuf::from(METADATA_FILE),
+                source: std::io::Error::other("metadata writer thread panicked"),
+            }),
+            None => Ok(()),
+        }
+    }
+}
+
+impl Drop for MetaThread {
+    fn drop(&mut self) {
+        self.tx = None;
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
     }
 }
 

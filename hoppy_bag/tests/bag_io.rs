@@ -153,10 +153,11 @@ fn every_commit_is_readable_while_writing() {
                 i + 1
             );
             check_prefix(&read, n);
-            assert!(read
-                .warnings()
-                .iter()
-                .all(|w| matches!(w, ReadWarning::UnfinishedFile { .. })));
+            assert!(read.warnings().iter().all(|w| matches!(
+                w,
+                // metadata.yaml is rewritten in the background and may lag the storage.
+                ReadWarning::UnfinishedFile { .. } | ReadWarning::CountMismatch { .. }
+            )));
             last_seen = n;
         }
     }
@@ -348,7 +349,17 @@ fn unknown_topics_and_a_failed_writer() {
         .is_err());
     // Pull the directory away: the next commit fails, and the writer refuses further writes.
     std::fs::remove_dir_all(&dir).unwrap();
-    assert!(matches!(bag.flush(), Err(Error::Io { .. })));
+    // metadata.yaml is rewritten in the background: the failure surfaces on a later commit.
+    let mut result = Ok(());
+    for i in 0..100u64 {
+        bag.write("/a", 10_000_000 + i, &string_cdr("x")).unwrap();
+        result = bag.flush();
+        if result.is_err() {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(matches!(result, Err(Error::Io { .. })), "{result:?}");
     let err = bag
         .write("/a", 20_000_000, &string_cdr("late"))
         .unwrap_err();
