@@ -112,3 +112,35 @@ def test_contact_sample_values(infos):
         3,
         1,
     )
+
+
+def test_cyclonedds_encodes_joint_state_like_we_do(infos):
+    """An independent CDR encoder (Python cyclonedds, ROS IDL types) gives our bytes."""
+    import ros_peers as rp
+
+    js = rp.JointState(
+        header=rp.Header(stamp=rp.Time(sec=12, nanosec=345), frame_id="world"),
+        name=["hip_joint", "knee_joint"],
+        position=[0.5, -1.25],
+        velocity=[0.0, 2.0],
+        effort=[],
+    )
+    ours = bytes.fromhex(infos["sensor_msgs/msg/JointState"]["cdr"])
+    theirs = js.serialize()
+    assert theirs[:2] == b"\x00\x01", "plain little-endian CDR encapsulation"
+    assert theirs[4:] == ours[4:]
+
+
+def test_cyclonedds_encodes_contact_like_we_do(infos):
+    import ros_peers as rp
+
+    c = rp.Contact(
+        header=rp.Header(stamp=rp.Time(sec=12, nanosec=345), frame_id="world"),
+        in_contact=True,
+        normal_force=42.5,
+        event=1,
+        hop_index=3,
+        source=1,
+    )
+    ours = bytes.fromhex(infos["hoppy_msgs/msg/Contact"]["cdr"])
+    assert c.serialize()[4:] == ours[4:]
