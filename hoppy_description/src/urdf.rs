@@ -42,6 +42,29 @@ impl Transform {
     pub fn apply(&self, point: &Vector3<f64>) -> Vector3<f64> {
         self.rotation * point + self.translation
     }
+
+    /// The same transform as an `Isometry3` (unit quaternion + translation), e.g. for TF.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use hoppy_description::urdf::Transform;
+    /// use nalgebra::{Rotation3, Vector3};
+    ///
+    /// let t = Transform {
+    ///     rotation: Rotation3::from_euler_angles(0.1, -0.2, 0.3).into_inner(),
+    ///     translation: Vector3::new(1.0, 2.0, 3.0),
+    /// };
+    /// let p = Vector3::new(0.5, -0.5, 0.25);
+    /// let iso = t.to_isometry();
+    /// assert!((iso.transform_point(&p.into()).coords - t.apply(&p)).norm() < 1e-15);
+    /// ```
+    pub fn to_isometry(&self) -> nalgebra::Isometry3<f64> {
+        let rotation = nalgebra::UnitQuaternion::from_rotation_matrix(
+            &nalgebra::Rotation3::from_matrix_unchecked(self.rotation),
+        );
+        nalgebra::Isometry3::from_parts(self.translation.into(), rotation)
+    }
 }
 
 /// Mass, centre of mass and rotational inertia of one rigid body.

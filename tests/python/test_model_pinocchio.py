@@ -19,10 +19,9 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin  # PyPI `pin`, installed by scripts/setup: a missing peer is a failure
 import pytest
 import yaml
-
-pin = pytest.importorskip("pinocchio", reason="Pinocchio (PyPI pin) is installed by scripts/setup")
 
 ROOT = Path(__file__).resolve().parents[2]
 DESC = ROOT / "hoppy_description"
