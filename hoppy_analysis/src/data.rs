@@ -163,29 +163,24 @@ impl BagData {
         let secs = |t: i128| (t - origin) as f64 * 1e-9;
 
         let mut joints = JointSamples::default();
-        let mut index: Option<[Option<usize>; 4]> = None;
+        let mut index = [None; 4];
+        let mut names: &[String] = &[];
         let mut any_velocity = false;
         for (t, m) in &stamped {
-            let idx = match &index {
-                Some(idx)
-                    if m.name.len() == 4 && idx.iter().flatten().all(|&i| i < m.name.len()) =>
-                {
-                    *idx
-                }
-                _ => {
-                    let idx = JOINTS.map(|j| m.name.iter().position(|n| n == j));
-                    for j in [2, 3] {
-                        if idx[j].is_none() {
-                            return Err(AnalysisError::MissingJoint {
-                                joint: JOINTS[j].to_owned(),
-                                names: m.name.clone(),
-                            });
-                        }
+            // Map names to indices again whenever the name list changes.
+            if m.name.as_slice() != names {
+                index = JOINTS.map(|j| m.name.iter().position(|n| n == j));
+                for j in [2, 3] {
+                    if index[j].is_none() {
+                        return Err(AnalysisError::MissingJoint {
+                            joint: JOINTS[j].to_owned(),
+                            names: m.name.clone(),
+                        });
                     }
-                    index = Some(idx);
-                    idx
                 }
-            };
+                names = &m.name;
+            }
+            let idx = index;
             let pick =
                 |v: &[f64]| idx.map(|i| i.and_then(|i| v.get(i).copied()).unwrap_or(f64::NAN));
             joints.t.push(secs(*t));

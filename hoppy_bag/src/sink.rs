@@ -68,7 +68,11 @@ impl Tail {
             ));
         }
         t.base = t.pos;
-        Ok(std::mem::take(&mut t.buf))
+        // Copy out and keep the warm buffer: regrowing a fresh one costs page faults and
+        // reallocations of up to a chunk per commit.
+        let out = t.buf.clone();
+        t.buf.clear();
+        Ok(out)
     }
 }
 
