@@ -355,3 +355,114 @@ def test_killed_writer_leaves_a_readable_bag(tmp_path: Path) -> None:
     assert last >= last_step - chunk_ms - 150, (last, last_step)
     # metadata.yaml was rewritten at the last commit: it never claims more than is stored.
     assert 0 < meta["message_count"] <= sum(len(v) for v in seen.values())
+
+
+# ---------------------------------------------------------------- bags from another writer
+
+
+def example_binary(name: str, crate_hint: str) -> Path:
+    bin_dir = Path(os.environ.get("HOPPY_BIN_DIR", ROOT / "target" / "release"))
+    for candidate in (bin_dir / "examples" / name, bin_dir / name):
+        if candidate.is_file():
+            return candidate
+    pytest.skip(f"{name} ({crate_hint}) is not built in {bin_dir}")
+
+
+def rosbags_writer_bag(path: Path, messages) -> None:
+    """Writes a Jazzy (version 9, MCAP) bag with rosbags' own writer: an independent writer,
+    standing in for `ros2 bag record`. `messages` yields (topic, msgtype, log_ns, msg)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    store = typestore()
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        conns = {}
+        for topic, msgtype, log_ns, msg in messages:
+            if topic not in conns:
+                conns[topic] = writer.add_connection(topic, msgtype, typestore=store)
+            writer.write(conns[topic], log_ns, store.serialize_cdr(msg, msgtype))
+
+
+def test_our_reader_reads_a_rosbags_written_bag(tmp_path: Path) -> None:
+    dump = example_binary("dump_bag", "hoppy_bag")
+    store = typestore()
+    Str = store.types["std_msgs/msg/String"]
+    Contact = store.types["hoppy_msgs/msg/Contact"]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    written = []
+    for k in range(300):
+        t = T0 + k * 1_000_000
+        written.append(("/chatter", "std_msgs/msg/String", t, Str(data=f"m{k}")))
+        contact = Contact(
+            header=Header(stamp=Time(sec=t // 10**9, nanosec=t % 10**9), frame_id="toe"),
+            in_contact=k % 2 == 0, normal_force=float(k), event=0, hop_index=k, source=1,
+        )
+        written.append(("/contact", "hoppy_msgs/msg/Contact", t, contact))
+    rosbags_writer_bag(tmp_path / "bag", written)
+    out = subprocess.run([str(dump), str(tmp_path / "bag")], check=True, capture_output=True, text=True)
+    lines = [l for l in out.stdout.splitlines() if not l.startswith("#")]
+    assert not [l for l in out.stdout.splitlines() if l.startswith("#")], out.stdout[:500]
+    assert len(lines) == len(written)
+    got = sorted(tuple(l.split("\t")) for l in lines)
+    want = sorted(
+        (topic, msgtype, str(t), str(t), store.serialize_cdr(msg, msgtype).hex())
+        for topic, msgtype, t, msg in written
+    )
+    assert got == want
+
+
+def test_analysis_of_a_rosbags_written_hopping_bag(tmp_path: Path) -> None:
+    """A bag as `ros2 bag record` would write it (wall-clock stamps): the analysis finds the
+    hops at the written contact times and the speed set by the yaw rate."""
+    analyze = example_binary("analyze_bag", "hoppy_analysis")
+    store = typestore()
+    JointState = store.types["sensor_msgs/msg/JointState"]
+    Contact = store.types["hoppy_msgs/msg/Contact"]
+    MotorVoltage = store.types["hoppy_msgs/msg/MotorVoltage"]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    import numpy as np
+
+    rboom = 0.556  # HOPPY_MODEL.md LB
+    speed = 0.8
+    omega = speed / rboom
+    touchdowns_ms = [300 + 500 * n for n in range(6)]
+    stance_ms = 150
+
+    def in_stance(ms: int) -> bool:
+        return any(td <= ms < td + stance_ms for td in touchdowns_ms)
+
+    msgs = []
+    for ms in range(3300):
+        t = T0 + ms * 1_000_000
+        header = Header(stamp=Time(sec=t // 10**9, nanosec=t % 10**9), frame_id="")
+        q = np.array([omega * ms * 1e-3, 0.0, 1.0472, -1.5708])
+        dq = np.array([omega, 0.0, 0.0, 0.0])
+        msgs.append(("/joint_states", "sensor_msgs/msg/JointState", t, JointState(
+            header=header, name=JOINTS, position=q, velocity=dq, effort=np.zeros(4))))
+        msgs.append(("/contact", "hoppy_msgs/msg/Contact", t, Contact(
+            header=header, in_contact=in_stance(ms), normal_force=50.0 if in_stance(ms) else 0.0,
+            event=0, hop_index=0, source=2)))
+        msgs.append(("/motor_voltage", "hoppy_msgs/msg/MotorVoltage", t, MotorVoltage(
+            header=header, name=["hip_joint", "knee_joint"], volts=np.array([1.0, 1.0]))))
+    rosbags_writer_bag(tmp_path / "bag", msgs)
+    out = tmp_path / "analysis"
+    subprocess.run([str(analyze), str(tmp_path / "bag"), str(out)], check=True, capture_output=True)
+    rows = [l.split(",") for l in (out / "hops.csv").read_text().splitlines()]
+    header, rows = rows[0], rows[1:]
+    assert header[:8] == ["hop", "touchdown_s", "liftoff_s", "stance_s", "apex_hip_height_m",
+                          "liftoff_speed_mps", "touchdown_speed_mps", "peak_grf_z_n"]
+    assert len(rows) == len(touchdowns_ms)
+    for row, td in zip(rows, touchdowns_ms):
+        col = dict(zip(header, row))
+        assert abs(float(col["touchdown_s"]) - td * 1e-3) < 1e-9
+        assert abs(float(col["stance_s"]) - stance_ms * 1e-3) < 1e-9
+        assert abs(float(col["liftoff_speed_mps"]) - speed) < 1e-3
+        assert abs(float(col["peak_grf_z_n"]) - 50.0) < 1e-9
+    import json
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["hops"] == len(touchdowns_ms)
+    assert abs(summary["mean_speed_mps"] - speed) < 1e-3
+    for name in ("figure.png", "experiments.png"):
+        assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
