@@ -137,7 +137,10 @@ mod tests {
 
     #[test]
     fn shlex_rules() {
-        assert_eq!(shlex_split("a 'b c' \"d \\\" e\" f\\ g").unwrap(), ["a", "b c", "d \" e", "f g"]);
+        assert_eq!(
+            shlex_split("a 'b c' \"d \\\" e\" f\\ g").unwrap(),
+            ["a", "b c", "d \" e", "f g"]
+        );
         assert_eq!(shlex_split("  ").unwrap(), Vec::<String>::new());
         assert_eq!(shlex_split("''").unwrap(), [""]);
         assert!(shlex_split("'open").is_err());
@@ -149,11 +152,17 @@ mod tests {
             shape("$(exec-in-pkg hoppy hoppy_cli) record -o $(var bag) -a"),
             ["<exec-in-pkg>", "record", "-o", "<var>", "-a"]
         );
-        assert_eq!(shape("$(find-pkg-share p)/x.yaml --flag"), ["<find-pkg-share>/x.yaml", "--flag"]);
+        assert_eq!(
+            shape("$(find-pkg-share p)/x.yaml --flag"),
+            ["<find-pkg-share>/x.yaml", "--flag"]
+        );
         assert_eq!(shape("pre$(var a)post b"), ["pre<var>post", "b"]);
         assert_eq!(shape("$(var a) $(var b)"), ["<var>", "<var>"]);
         // As in ROS 2 launch, quotes cannot span a substitution.
         assert!(split(&parse("sh -c 'echo $(var a) done'").unwrap()).is_err());
-        assert_eq!(shape("sh -c 'echo a; echo b'"), ["sh", "-c", "echo a; echo b"]);
+        assert_eq!(
+            shape("sh -c 'echo a; echo b'"),
+            ["sh", "-c", "echo a; echo b"]
+        );
     }
 }

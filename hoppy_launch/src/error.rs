@@ -148,7 +148,9 @@ pub enum LaunchError {
         searched: String,
     },
     /// A node's or an executable's program was not found.
-    #[error("{at}: executable `{executable}` of package `{package}` not found (searched: {searched})")]
+    #[error(
+        "{at}: executable `{executable}` of package `{package}` not found (searched: {searched})"
+    )]
     ExecutableNotFound {
         /// Where it was referenced.
         at: Location,

@@ -30,6 +30,8 @@ pub struct PlanOptions {
     pub arguments: Vec<(String, String)>,
     /// The launcher's environment (what `$(env)` reads and processes inherit).
     pub env: BTreeMap<String, String>,
+    /// Variables set on top of `env` for the launch (shown as changes in dry runs).
+    pub env_overrides: BTreeMap<String, String>,
     /// Where generated parameter files go.
     pub params_dir: PathBuf,
     /// The working directory relative paths resolve against (as `ros2 launch` does).
@@ -51,6 +53,7 @@ pub fn parse_argument(s: &str) -> Option<(String, String)> {
 /// Evaluates the launch file at `file` into the processes to start.
 pub fn plan(file: &Path, opts: &PlanOptions) -> Result<Plan> {
     let file = absolute(&opts.cwd, file);
+    let file = std::fs::canonicalize(&file).unwrap_or(file);
     let parsed = xml::read_file(&file)?;
     let mut configs = BTreeMap::new();
     for (k, v) in &opts.arguments {
@@ -62,7 +65,7 @@ pub fn plan(file: &Path, opts: &PlanOptions) -> Result<Plan> {
             configs,
             ..Frame::default()
         }],
-        envs: vec![opts.env.clone()],
+        envs: vec![launch_env(opts)],
         files: vec![file],
         plan: Plan {
             params_dir: opts.params_dir.clone(),
@@ -84,9 +87,18 @@ pub fn plan(file: &Path, opts: &PlanOptions) -> Result<Plan> {
     Ok(ev.plan)
 }
 
+fn launch_env(opts: &PlanOptions) -> BTreeMap<String, String> {
+    let mut env = opts.env.clone();
+    env.extend(opts.env_overrides.clone());
+    env
+}
+
 /// Launch configurations that `launch` itself reads.
 fn is_builtin_configuration(name: &str) -> bool {
-    matches!(name, "sigterm_timeout" | "sigkill_timeout" | "launch-prefix")
+    matches!(
+        name,
+        "sigterm_timeout" | "sigkill_timeout" | "launch-prefix"
+    )
 }
 
 fn absolute(cwd: &Path, p: &Path) -> PathBuf {
@@ -145,7 +157,13 @@ fn prefix_namespace(base: Option<&str>, ns: Option<&str>) -> Option<String> {
 }
 
 fn make_absolute(ns: Option<String>) -> Option<String> {
-    ns.map(|n| if n.starts_with('/') { n } else { format!("/{n}") })
+    ns.map(|n| {
+        if n.starts_with('/') {
+            n
+        } else {
+            format!("/{n}")
+        }
+    })
 }
 
 fn valid_token(t: &str) -> bool {
@@ -159,7 +177,9 @@ fn validate_namespace(ns: &str) -> std::result::Result<(), String> {
         return Ok(());
     }
     if !ns.starts_with('/') || ns.ends_with('/') {
-        return Err(format!("namespace `{ns}` must start with `/` and not end with one"));
+        return Err(format!(
+            "namespace `{ns}` must start with `/` and not end with one"
+        ));
     }
     if ns[1..].split('/').all(valid_token) {
         Ok(())
@@ -178,23 +198,34 @@ fn condition_value(text: &str) -> Option<bool> {
 
 impl Evaluator<'_> {
     fn frame(&self) -> &Frame {
-        self.frames.last().expect("the evaluator always has a frame")
+        self.frames
+            .last()
+            .expect("the evaluator always has a frame")
     }
 
     fn frame_mut(&mut self) -> &mut Frame {
-        self.frames.last_mut().expect("the evaluator always has a frame")
+        self.frames
+            .last_mut()
+            .expect("the evaluator always has a frame")
     }
 
     fn env(&self) -> &BTreeMap<String, String> {
-        self.envs.last().expect("the evaluator always has an environment")
+        self.envs
+            .last()
+            .expect("the evaluator always has an environment")
     }
 
     fn env_mut(&mut self) -> &mut BTreeMap<String, String> {
-        self.envs.last_mut().expect("the evaluator always has an environment")
+        self.envs
+            .last_mut()
+            .expect("the evaluator always has an environment")
     }
 
     fn current_file(&self) -> &Path {
-        self.files.last().map(PathBuf::as_path).unwrap_or(Path::new(""))
+        self.files
+            .last()
+            .map(PathBuf::as_path)
+            .unwrap_or(Path::new(""))
     }
 
     fn sub_err(at: &Location, message: String) -> LaunchError {
@@ -279,12 +310,22 @@ impl Evaluator<'_> {
             "find-pkg-share" => {
                 arity(n == 1, "1 argument")?;
                 let pkg = self.eval(&s.args[0], at)?;
-                Ok(self.opts.resolver.package_share(&pkg, at)?.display().to_string())
+                Ok(self
+                    .opts
+                    .resolver
+                    .package_share(&pkg, at)?
+                    .display()
+                    .to_string())
             }
             "find-pkg-prefix" => {
                 arity(n == 1, "1 argument")?;
                 let pkg = self.eval(&s.args[0], at)?;
-                Ok(self.opts.resolver.package_prefix(&pkg, at)?.display().to_string())
+                Ok(self
+                    .opts
+                    .resolver
+                    .package_prefix(&pkg, at)?
+                    .display()
+                    .to_string())
             }
             "exec-in-pkg" => {
                 arity(n == 2, "2 arguments (executable, package)")?;
@@ -310,7 +351,11 @@ impl Evaluator<'_> {
                     at,
                     self.opts.require_executables,
                 )?;
-                Ok(if found { path.display().to_string() } else { exec })
+                Ok(if found {
+                    path.display().to_string()
+                } else {
+                    exec
+                })
             }
             "dirname" => {
                 arity(n == 0, "no argument")?;
@@ -458,7 +503,7 @@ impl Evaluator<'_> {
                 let env = if *forwarding {
                     self.env().clone()
                 } else {
-                    self.opts.env.clone()
+                    launch_env(self.opts)
                 };
                 self.frames.push(frame);
                 self.envs.push(env);
@@ -494,7 +539,9 @@ impl Evaluator<'_> {
             Action::SetParameter { name, value } => {
                 let n = self.eval(name, at)?;
                 let v = self.value(value, at)?;
-                self.frame_mut().global_params.push(GlobalParam::Value(n, v));
+                self.frame_mut()
+                    .global_params
+                    .push(GlobalParam::Value(n, v));
                 Ok(())
             }
             Action::SetParametersFromFile(t) => {
@@ -516,7 +563,9 @@ impl Evaluator<'_> {
             }
             Action::Log(t) => {
                 let m = self.eval(t, at)?;
-                self.plan.messages.push(format!("[INFO] [launch.user]: {m}"));
+                self.plan
+                    .messages
+                    .push(format!("[INFO] [launch.user]: {m}"));
                 Ok(())
             }
             Action::Process(p) => self.process(p, at),
@@ -566,8 +615,16 @@ impl Evaluator<'_> {
         Ok(())
     }
 
-    fn include(&mut self, file: &Template, args: &[(Template, Template)], at: &Location) -> Result<()> {
+    fn include(
+        &mut self,
+        file: &Template,
+        args: &[(Template, Template)],
+        at: &Location,
+    ) -> Result<()> {
         let path = absolute(&self.opts.cwd, Path::new(&self.eval(file, at)?));
+        // Through share views and symlinks to the file itself: locations and `$(dirname)`
+        // then name the real file, and cycles are found whatever the path.
+        let path = std::fs::canonicalize(&path).unwrap_or(path);
         let name = path.to_string_lossy();
         if name.ends_with(".py") || name.ends_with(".yaml") || name.ends_with(".yml") {
             return Err(LaunchError::Unsupported {
@@ -675,7 +732,12 @@ impl Evaluator<'_> {
         path
     }
 
-    fn entries(&mut self, list: &[ParamEntry], prefix: &str, names: &mut Vec<String>) -> Result<Vec<(String, ParamTree)>> {
+    fn entries(
+        &mut self,
+        list: &[ParamEntry],
+        prefix: &str,
+        names: &mut Vec<String>,
+    ) -> Result<Vec<(String, ParamTree)>> {
         let mut out: Vec<(String, ParamTree)> = Vec::new();
         for e in list {
             let name = self.eval(&e.name, &e.at)?;
@@ -724,11 +786,14 @@ impl Evaluator<'_> {
                 (cmd, Some(info), exists)
             }
             None => {
-                let t = p.cmd.as_ref().ok_or_else(|| LaunchError::MissingAttribute {
-                    at: at.clone(),
-                    element: "executable".into(),
-                    attribute: "cmd".into(),
-                })?;
+                let t = p
+                    .cmd
+                    .as_ref()
+                    .ok_or_else(|| LaunchError::MissingAttribute {
+                        at: at.clone(),
+                        element: "executable".into(),
+                        attribute: "cmd".into(),
+                    })?;
                 let mut cmd = self.args(t, at)?;
                 if cmd.is_empty() {
                     return Err(LaunchError::Invalid {
@@ -759,11 +824,12 @@ impl Evaluator<'_> {
             None => self.frame().configs.get("launch-prefix").cloned(),
         };
         if let Some(prefix) = prefix.filter(|s| !s.trim().is_empty()) {
-            let mut words = cmdline::shlex_split(&prefix).map_err(|reason| LaunchError::Invalid {
-                at: at.clone(),
-                what: "launch-prefix".into(),
-                reason,
-            })?;
+            let mut words =
+                cmdline::shlex_split(&prefix).map_err(|reason| LaunchError::Invalid {
+                    at: at.clone(),
+                    what: "launch-prefix".into(),
+                    reason,
+                })?;
             words.append(&mut cmd);
             cmd = words;
         }
@@ -867,7 +933,9 @@ impl Evaluator<'_> {
                     return Err(LaunchError::Invalid {
                         at: at.clone(),
                         what: "node name".into(),
-                        reason: format!("`{name}`: letters, digits and `_`, not starting with a digit"),
+                        reason: format!(
+                            "`{name}`: letters, digits and `_`, not starting with a digit"
+                        ),
                     });
                 }
                 cmd.push("-r".into());
@@ -1013,7 +1081,10 @@ fn equals(a: &str, b: &str) -> bool {
     a == b
 }
 
-fn list_of(vals: Vec<ParamValue>, ty: Option<ParamType>) -> std::result::Result<ParamValue, String> {
+fn list_of(
+    vals: Vec<ParamValue>,
+    ty: Option<ParamType>,
+) -> std::result::Result<ParamValue, String> {
     let _ = ty;
     macro_rules! collect {
         ($variant:ident, $out:ident) => {{
@@ -1081,12 +1152,30 @@ mod tests {
 
     #[test]
     fn namespaces_as_launch_ros() {
-        assert_eq!(prefix_namespace(Some("my_ns"), Some("original_ns")).as_deref(), Some("my_ns/original_ns"));
-        assert_eq!(prefix_namespace(Some("/my_ns"), Some("original_ns")).as_deref(), Some("/my_ns/original_ns"));
-        assert_eq!(prefix_namespace(Some("my_ns"), Some("/original_ns")).as_deref(), Some("/original_ns"));
-        assert_eq!(prefix_namespace(None, Some("original_ns")).as_deref(), Some("original_ns"));
-        assert_eq!(prefix_namespace(Some("my_ns"), None).as_deref(), Some("my_ns"));
-        assert_eq!(prefix_namespace(Some("/"), Some("a/")).as_deref(), Some("/a"));
+        assert_eq!(
+            prefix_namespace(Some("my_ns"), Some("original_ns")).as_deref(),
+            Some("my_ns/original_ns")
+        );
+        assert_eq!(
+            prefix_namespace(Some("/my_ns"), Some("original_ns")).as_deref(),
+            Some("/my_ns/original_ns")
+        );
+        assert_eq!(
+            prefix_namespace(Some("my_ns"), Some("/original_ns")).as_deref(),
+            Some("/original_ns")
+        );
+        assert_eq!(
+            prefix_namespace(None, Some("original_ns")).as_deref(),
+            Some("original_ns")
+        );
+        assert_eq!(
+            prefix_namespace(Some("my_ns"), None).as_deref(),
+            Some("my_ns")
+        );
+        assert_eq!(
+            prefix_namespace(Some("/"), Some("a/")).as_deref(),
+            Some("/a")
+        );
         assert_eq!(prefix_namespace(None, None), None);
         assert!(validate_namespace("/a/b_1").is_ok());
         assert!(validate_namespace("/a//b").is_err());
@@ -1104,7 +1193,10 @@ mod tests {
 
     #[test]
     fn arguments_parse() {
-        assert_eq!(parse_argument("speed:=1.2"), Some(("speed".into(), "1.2".into())));
+        assert_eq!(
+            parse_argument("speed:=1.2"),
+            Some(("speed".into(), "1.2".into()))
+        );
         assert_eq!(parse_argument("bag:="), Some(("bag".into(), String::new())));
         assert_eq!(parse_argument("speed=1"), None);
         assert_eq!(parse_argument(":=1"), None);

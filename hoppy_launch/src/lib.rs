@@ -27,11 +27,15 @@ use std::path::{Path, PathBuf};
 
 /// Builds the [`Resolver`] for running `file`:
 /// - source packages of this repository when `HOPPY_SOURCE_DIR` is set, or when `file` or a
-///   binary directory lies inside it;
+///   binary directory lies inside it, with share views in `<repository>/target/hoppy_launch`;
 /// - install prefixes from `AMENT_PREFIX_PATH`, then those around `file` and the binary
 ///   directories (`<prefix>/share/<pkg>/...`, `<prefix>/lib/<pkg>`);
 /// - `bin_dirs` searched first for executables.
-pub fn resolver_for(file: &Path, env: &BTreeMap<String, String>, bin_dirs: Vec<PathBuf>) -> Resolver {
+pub fn resolver_for(
+    file: &Path,
+    env: &BTreeMap<String, String>,
+    bin_dirs: Vec<PathBuf>,
+) -> Resolver {
     let root = env
         .get("HOPPY_SOURCE_DIR")
         .map(PathBuf::from)
@@ -39,7 +43,12 @@ pub fn resolver_for(file: &Path, env: &BTreeMap<String, String>, bin_dirs: Vec<P
         .or_else(|| bin_dirs.iter().find_map(|d| packages::find_source_root(d)));
     let mut prefixes: Vec<PathBuf> = env
         .get("AMENT_PREFIX_PATH")
-        .map(|p| p.split(':').filter(|s| !s.is_empty()).map(PathBuf::from).collect())
+        .map(|p| {
+            p.split(':')
+                .filter(|s| !s.is_empty())
+                .map(PathBuf::from)
+                .collect()
+        })
         .unwrap_or_default();
     prefixes.extend(packages::prefixes_around(file));
     for d in &bin_dirs {
@@ -49,7 +58,11 @@ pub fn resolver_for(file: &Path, env: &BTreeMap<String, String>, bin_dirs: Vec<P
     prefixes.retain(|p| seen.insert(p.clone()));
     Resolver {
         bin_dirs,
-        source_packages: root.map(|r| packages::scan_source_packages(&r)).unwrap_or_default(),
+        source_packages: root
+            .as_deref()
+            .map(packages::scan_source_packages)
+            .unwrap_or_default(),
         prefixes,
+        share_views: root.map(|r| r.join("target").join("hoppy_launch").join("share")),
     }
 }

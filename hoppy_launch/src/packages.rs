@@ -10,6 +10,14 @@
 //!    directory is `<prefix>/share/<pkg>` (it has a `package.xml`), executables are
 //!    `<prefix>/lib/<pkg>/<exec>`.
 //!
+//! In the source tree, a package whose `Cargo.toml` lists `[package.metadata.ros]
+//! install_to_share = [...]` (what `cargo ament-build` copies to `share/<pkg>`) gets a *share
+//! view*: a directory of symlinks laid out as the install would be (`package.xml` and one link
+//! per entry, named by its last component), so `$(find-pkg-share hoppy_description)/launch/...`
+//! finds `launch/` of the repository root (`install_to_share = ["../launch"]`) exactly as it
+//! finds `share/hoppy_description/launch/` after `colcon build`. Views live in
+//! `<repository>/target/hoppy_launch/share/<pkg>`.
+//!
 //! Executables are first looked for in the binary directories (`HOPPY_BIN_DIR`, or the
 //! directory of the running `hoppy`, e.g. `target/release`), then in the install prefixes.
 
@@ -27,6 +35,78 @@ pub struct Resolver {
     pub source_packages: BTreeMap<String, PathBuf>,
     /// Install prefixes, in priority order.
     pub prefixes: Vec<PathBuf>,
+    /// Where share views of source packages are made (`None`: a source package's share
+    /// directory is its own directory).
+    pub share_views: Option<PathBuf>,
+}
+
+/// The `install_to_share` entries of a `Cargo.toml` (`[package.metadata.ros]`), read with a
+/// small line-based reader that understands the array on one or several lines.
+pub fn install_to_share(cargo_toml: &str) -> Vec<String> {
+    let mut in_table = false;
+    let mut collecting = false;
+    let mut text = String::new();
+    for line in cargo_toml.lines() {
+        let t = line.split('#').next().unwrap_or("").trim();
+        if t.starts_with('[') && !collecting {
+            in_table = t == "[package.metadata.ros]";
+            continue;
+        }
+        if !in_table {
+            continue;
+        }
+        if !collecting {
+            if let Some(rest) = t.strip_prefix("install_to_share") {
+                if let Some(v) = rest.trim_start().strip_prefix('=') {
+                    collecting = true;
+                    text.push_str(v);
+                }
+            }
+        } else {
+            text.push_str(t);
+        }
+        if collecting && text.contains(']') {
+            break;
+        }
+    }
+    let mut out = Vec::new();
+    let mut rest = text.as_str();
+    while let Some(start) = rest.find('"') {
+        let after = &rest[start + 1..];
+        let Some(end) = after.find('"') else { break };
+        out.push(after[..end].to_string());
+        rest = &after[end + 1..];
+    }
+    out
+}
+
+/// Makes (or refreshes) the share view of a source package in `views/<pkg>`: a symlink to
+/// its `package.xml` and one per `install_to_share` entry.
+fn make_share_view(views: &Path, package: &str, dir: &Path) -> std::io::Result<PathBuf> {
+    let view = views.join(package);
+    std::fs::create_dir_all(&view)?;
+    let mut links = vec![("package.xml".to_string(), dir.join("package.xml"))];
+    if let Ok(cargo) = std::fs::read_to_string(dir.join("Cargo.toml")) {
+        for entry in install_to_share(&cargo) {
+            let target = dir.join(&entry);
+            if let Some(name) = target.file_name() {
+                links.push((name.to_string_lossy().into_owned(), target.clone()));
+            }
+        }
+    }
+    for (name, target) in links {
+        let target = std::fs::canonicalize(&target).unwrap_or(target);
+        let link = view.join(&name);
+        if std::fs::read_link(&link).is_ok_and(|t| t == target) {
+            continue;
+        }
+        // Replace atomically: a concurrent launcher never sees the link missing.
+        let tmp = view.join(format!(".{name}.{}", std::process::id()));
+        let _ = std::fs::remove_file(&tmp);
+        std::os::unix::fs::symlink(&target, &tmp)?;
+        std::fs::rename(&tmp, &link)?;
+    }
+    Ok(view)
 }
 
 /// The `<name>` of a `package.xml`.
@@ -124,7 +204,14 @@ impl Resolver {
     /// The share directory of `package`.
     pub fn package_share(&self, package: &str, at: &Location) -> Result<PathBuf> {
         if let Some(dir) = self.source_packages.get(package) {
-            return Ok(dir.clone());
+            let Some(views) = &self.share_views else {
+                return Ok(dir.clone());
+            };
+            return make_share_view(views, package, dir).map_err(|source| LaunchError::Io {
+                action: "make the share view of a source package in",
+                path: views.join(package),
+                source,
+            });
         }
         let mut searched = Vec::new();
         for prefix in &self.prefixes {
@@ -173,7 +260,11 @@ impl Resolver {
         if !self.source_packages.is_empty() {
             s.push_str(&format!(
                 "source packages [{}]",
-                self.source_packages.keys().cloned().collect::<Vec<_>>().join(", ")
+                self.source_packages
+                    .keys()
+                    .cloned()
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ));
         }
         searched.retain(|p| !p.as_os_str().is_empty());
@@ -213,18 +304,30 @@ impl Resolver {
                     return Err(self.not_found(pkg, at, Vec::new()));
                 }
                 candidates.extend(self.bin_dirs.iter().map(|d| d.join(exec)));
-                candidates.extend(self.prefixes.iter().map(|p| p.join("lib").join(pkg).join(exec)));
+                candidates.extend(
+                    self.prefixes
+                        .iter()
+                        .map(|p| p.join("lib").join(pkg).join(exec)),
+                );
             }
             None if exec.contains('/') => candidates.push(PathBuf::from(exec)),
             None => {
-                candidates.extend(path_env.unwrap_or("").split(':').map(|d| Path::new(d).join(exec)));
+                candidates.extend(
+                    path_env
+                        .unwrap_or("")
+                        .split(':')
+                        .map(|d| Path::new(d).join(exec)),
+                );
             }
         }
         if let Some(found) = candidates.iter().find(|c| is_executable(c)) {
             return Ok((found.clone(), true));
         }
         if !must_exist {
-            let first = candidates.first().cloned().unwrap_or_else(|| PathBuf::from(exec));
+            let first = candidates
+                .first()
+                .cloned()
+                .unwrap_or_else(|| PathBuf::from(exec));
             return Ok((first, false));
         }
         Err(LaunchError::ExecutableNotFound {
@@ -256,10 +359,62 @@ mod tests {
             source_packages: pkgs,
             ..Resolver::default()
         };
-        assert_eq!(r.package_share("hoppy_msgs", &here()).unwrap(), root.join("msgs"));
+        assert_eq!(
+            r.package_share("hoppy_msgs", &here()).unwrap(),
+            root.join("msgs")
+        );
         let err = r.package_share("no_such_pkg", &here()).unwrap_err();
         assert!(err.to_string().contains("hoppy_msgs"), "{err}");
         assert!(r.package_prefix("hoppy_msgs", &here()).is_err());
+    }
+
+    #[test]
+    fn install_to_share_entries() {
+        let toml = "[package]\nname = \"x\"\n\n[package.metadata.ros]\n\
+                    install_to_share = [\n  \"urdf\", # models\n  \"../launch\",\n]\n[dependencies]\n";
+        assert_eq!(install_to_share(toml), ["urdf", "../launch"]);
+        assert_eq!(
+            install_to_share("[package.metadata.ros]\ninstall_to_share = [\"a\", \"b/c\"]\n"),
+            ["a", "b/c"]
+        );
+        assert!(install_to_share("[package]\ninstall_to_share = [\"a\"]\n").is_empty());
+    }
+
+    #[test]
+    fn share_view_mirrors_the_install_layout() {
+        let tmp = std::env::temp_dir().join(format!("hoppy_launch_view_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        let pkg = tmp.join("src/pkg_v");
+        std::fs::create_dir_all(pkg.join("urdf")).unwrap();
+        std::fs::create_dir_all(tmp.join("src/launch")).unwrap();
+        std::fs::write(pkg.join("urdf/r.urdf"), "<robot/>").unwrap();
+        std::fs::write(tmp.join("src/launch/a.launch.xml"), "<launch/>").unwrap();
+        std::fs::write(
+            pkg.join("package.xml"),
+            "<package><name>pkg_v</name></package>",
+        )
+        .unwrap();
+        std::fs::write(
+            pkg.join("Cargo.toml"),
+            "[package.metadata.ros]\ninstall_to_share = [\"urdf\", \"../launch\"]\n",
+        )
+        .unwrap();
+        let r = Resolver {
+            source_packages: [("pkg_v".to_string(), pkg.clone())].into_iter().collect(),
+            share_views: Some(tmp.join("views")),
+            ..Resolver::default()
+        };
+        for _ in 0..2 {
+            let share = r.package_share("pkg_v", &here()).unwrap();
+            assert_eq!(share, tmp.join("views/pkg_v"));
+            assert_eq!(
+                std::fs::read_to_string(share.join("urdf/r.urdf")).unwrap(),
+                "<robot/>"
+            );
+            assert!(share.join("launch/a.launch.xml").is_file());
+            assert!(share.join("package.xml").is_file());
+        }
+        let _ = std::fs::remove_dir_all(&tmp);
     }
 
     #[test]
@@ -284,17 +439,25 @@ mod tests {
             ..Resolver::default()
         };
         assert_eq!(r.prefixes[0], prefix);
-        assert_eq!(r.package_share("pkg_a", &here()).unwrap(), prefix.join("share/pkg_a"));
+        assert_eq!(
+            r.package_share("pkg_a", &here()).unwrap(),
+            prefix.join("share/pkg_a")
+        );
         assert_eq!(r.package_prefix("pkg_a", &here()).unwrap(), prefix);
         assert_eq!(
-            r.executable(Some("pkg_a"), "tool", None, &here(), true).unwrap(),
+            r.executable(Some("pkg_a"), "tool", None, &here(), true)
+                .unwrap(),
             (exe.clone(), true)
         );
         assert!(matches!(
             r.executable(Some("pkg_a"), "nope", None, &here(), true),
             Err(LaunchError::ExecutableNotFound { .. })
         ));
-        assert!(!r.executable(Some("pkg_a"), "nope", None, &here(), false).unwrap().1);
+        assert!(
+            !r.executable(Some("pkg_a"), "nope", None, &here(), false)
+                .unwrap()
+                .1
+        );
         assert!(matches!(
             r.executable(Some("pkg_b"), "tool", None, &here(), false),
             Err(LaunchError::PackageNotFound { .. })

@@ -154,7 +154,9 @@ impl Parser<'_> {
                     }
                     args.push(self.value(quote)?);
                 }
-                _ => return Err(self.err(&format!("in `$({name} ...)`: expected ` ` or `)`, found"))),
+                _ => {
+                    return Err(self.err(&format!("in `$({name} ...)`: expected ` ` or `)`, found")))
+                }
             }
         }
     }
@@ -228,7 +230,9 @@ impl fmt::Display for Show<'_> {
                 Part::Sub(s) => {
                     write!(f, "$({}", s.name)?;
                     for a in &s.args {
-                        if a.iter().any(|p| matches!(p, Part::Text(t) if t.contains(' '))) {
+                        if a.iter()
+                            .any(|p| matches!(p, Part::Text(t) if t.contains(' ')))
+                        {
                             write!(f, " '{}'", Show(a))?;
                         } else {
                             write!(f, " {}", Show(a))?;
@@ -281,7 +285,10 @@ mod tests {
         let t = parse("$(var $(var which))").unwrap();
         assert_eq!(
             t,
-            vec![sub("var", vec![vec![sub("var", vec![vec![text("which")]])]])]
+            vec![sub(
+                "var",
+                vec![vec![sub("var", vec![vec![text("which")]])]]
+            )]
         );
     }
 
@@ -320,7 +327,11 @@ mod tests {
 
     #[test]
     fn show_round_trips() {
-        for s in ["a $(var b) c", "$(equals $(var a) 'x y')", "$(dirname)/f.xml"] {
+        for s in [
+            "a $(var b) c",
+            "$(equals $(var a) 'x y')",
+            "$(dirname)/f.xml",
+        ] {
             let t = parse(s).unwrap();
             assert_eq!(parse(&Show(&t).to_string()).unwrap(), t, "{s}");
         }

@@ -137,7 +137,9 @@ impl fmt::Display for StopReason {
             StopReason::AllExited => write!(f, "all processes exited"),
             StopReason::ProcessExited { label, exit } => write!(f, "{label} exited ({exit})"),
             StopReason::Requested(sig) => write!(f, "stop requested ({})", signal_name(*sig)),
-            StopReason::SpawnFailed { label, error } => write!(f, "{label} could not be started: {error}"),
+            StopReason::SpawnFailed { label, error } => {
+                write!(f, "{label} could not be started: {error}")
+            }
         }
     }
 }
@@ -205,7 +207,12 @@ fn remove_files(plan: &Plan) {
     let _ = std::fs::remove_dir(&plan.params_dir);
 }
 
-fn spawn(p: &ProcessPlan, console: &Arc<dyn Console>, log_dir: Option<&Path>, done: &mpsc::Sender<()>) -> std::io::Result<Child> {
+fn spawn(
+    p: &ProcessPlan,
+    console: &Arc<dyn Console>,
+    log_dir: Option<&Path>,
+    done: &mpsc::Sender<()>,
+) -> std::io::Result<Child> {
     use std::os::unix::process::CommandExt;
     let mut cmd = Command::new(&p.argv[0]);
     cmd.args(&p.argv[1..])
@@ -233,13 +240,27 @@ fn spawn(p: &ProcessPlan, console: &Arc<dyn Console>, log_dir: Option<&Path>, do
     let log = match (p.output, log_dir) {
         (OutputMode::Log | OutputMode::Both, Some(dir)) => {
             std::fs::create_dir_all(dir)?;
-            Some(Arc::new(Mutex::new(File::create(dir.join(format!("{}.log", p.label)))?)))
+            Some(Arc::new(Mutex::new(File::create(
+                dir.join(format!("{}.log", p.label)),
+            )?)))
         }
         _ => None,
     };
     let streams: [(Option<Box<dyn Read + Send>>, Stream); 2] = [
-        (child.stdout.take().map(|s| Box::new(s) as Box<dyn Read + Send>), Stream::Stdout),
-        (child.stderr.take().map(|s| Box::new(s) as Box<dyn Read + Send>), Stream::Stderr),
+        (
+            child
+                .stdout
+                .take()
+                .map(|s| Box::new(s) as Box<dyn Read + Send>),
+            Stream::Stdout,
+        ),
+        (
+            child
+                .stderr
+                .take()
+                .map(|s| Box::new(s) as Box<dyn Read + Send>),
+            Stream::Stderr,
+        ),
     ];
     for (pipe, stream) in streams {
         let Some(pipe) = pipe else { continue };
@@ -287,7 +308,9 @@ fn spawn(p: &ProcessPlan, console: &Arc<dyn Console>, log_dir: Option<&Path>, do
 fn send(pid: u32, sig: i32) {
     use nix::sys::signal::{kill, killpg, Signal};
     use nix::unistd::Pid;
-    let Ok(signal) = Signal::try_from(sig) else { return };
+    let Ok(signal) = Signal::try_from(sig) else {
+        return;
+    };
     let Ok(raw) = i32::try_from(pid) else { return };
     // The child leads its own process group: signal the whole group, or the child alone if
     // the group is gone.
@@ -365,13 +388,19 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunReport> {
             if !stopping {
                 status(
                     Stream::Stderr,
-                    format!("[WARNING] [launch]: {} received, stopping all processes", signal_name(sig)),
+                    format!(
+                        "[WARNING] [launch]: {} received, stopping all processes",
+                        signal_name(sig)
+                    ),
                 );
                 reason = Some(StopReason::Requested(sig));
                 stopping = true;
                 begin_stop(&mut procs, if sig == SIGTERM { SIGTERM } else { SIGINT });
             } else {
-                status(Stream::Stderr, "[WARNING] [launch]: stop requested again, escalating".into());
+                status(
+                    Stream::Stderr,
+                    "[WARNING] [launch]: stop requested again, escalating".into(),
+                );
                 for p in procs.iter_mut() {
                     escalate(p);
                 }
@@ -380,7 +409,9 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunReport> {
         }
         // Exits.
         for p in procs.iter_mut() {
-            let Some(child) = p.child.as_mut() else { continue };
+            let Some(child) = p.child.as_mut() else {
+                continue;
+            };
             if p.exit.is_some() {
                 continue;
             }
@@ -396,9 +427,16 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunReport> {
             p.on_its_own = !stopping;
             let pid = p.pid.unwrap_or(0);
             let line = match st {
-                ExitState::Code(0) => format!("[INFO] [{}]: process has finished cleanly [pid {pid}]", p.plan.label),
+                ExitState::Code(0) => format!(
+                    "[INFO] [{}]: process has finished cleanly [pid {pid}]",
+                    p.plan.label
+                ),
                 ExitState::Signal(s) if p.sent.contains(&s) => {
-                    format!("[INFO] [{}]: process stopped by {} [pid {pid}]", p.plan.label, signal_name(s))
+                    format!(
+                        "[INFO] [{}]: process stopped by {} [pid {pid}]",
+                        p.plan.label,
+                        signal_name(s)
+                    )
                 }
                 other => format!(
                     "[ERROR] [{}]: process has died [pid {pid}, {other}, cmd '{}']",
@@ -419,7 +457,10 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunReport> {
                 });
                 status(
                     Stream::Stderr,
-                    format!("[INFO] [launch]: {} exited ({st}), stopping the other processes", p.plan.label),
+                    format!(
+                        "[INFO] [launch]: {} exited ({st}), stopping the other processes",
+                        p.plan.label
+                    ),
                 );
                 // Exits seen later in this pass happen after the stop: do not count them as first.
             }
@@ -442,7 +483,9 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunReport> {
                 if p.exit.is_some() || p.child.is_none() {
                     continue;
                 }
-                let (Some(&last), Some(at)) = (p.sent.last(), p.last_sent) else { continue };
+                let (Some(&last), Some(at)) = (p.sent.last(), p.last_sent) else {
+                    continue;
+                };
                 let wait = match last {
                     SIGINT => p.plan.sigterm_timeout,
                     SIGTERM => p.plan.sigkill_timeout,

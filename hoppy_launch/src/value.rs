@@ -167,7 +167,10 @@ fn yaml_float(s: &str) -> Option<f64> {
     }
     if let Some(e) = exponent {
         let (_, digits) = strip_sign(e);
-        if !(e.starts_with(['+', '-']) && !digits.is_empty() && digits.chars().all(|c| c.is_ascii_digit())) {
+        if !(e.starts_with(['+', '-'])
+            && !digits.is_empty()
+            && digits.chars().all(|c| c.is_ascii_digit()))
+        {
             return None;
         }
     }
@@ -263,7 +266,9 @@ impl ParamValue {
             return q.map(ParamValue::Str);
         }
         if t.starts_with('{') || t.ends_with(':') || t.contains(": ") || t.starts_with("- ") {
-            return Err(format!("`{text}` is a YAML mapping or block list, not a parameter value"));
+            return Err(format!(
+                "`{text}` is a YAML mapping or block list, not a parameter value"
+            ));
         }
         if let Some(body) = t.strip_prefix('[') {
             let body = body
@@ -272,7 +277,10 @@ impl ParamValue {
             let items: Vec<Scalar> = if body.trim().is_empty() {
                 Vec::new()
             } else {
-                split_flow(body).into_iter().map(scalar).collect::<Result<_, _>>()?
+                split_flow(body)
+                    .into_iter()
+                    .map(scalar)
+                    .collect::<Result<_, _>>()?
             };
             return list(items).ok_or_else(|| {
                 format!(
@@ -302,7 +310,9 @@ impl ParamValue {
         let fail = |what: &str| format!("cannot convert `{text}` to {what}");
         match ty {
             ParamType::Str => Ok(ParamValue::Str(text.to_string())),
-            ParamType::Int => python_int(text).map(ParamValue::Int).ok_or_else(|| fail("int")),
+            ParamType::Int => python_int(text)
+                .map(ParamValue::Int)
+                .ok_or_else(|| fail("int")),
             ParamType::Float => python_float(text)
                 .map(ParamValue::Float)
                 .ok_or_else(|| fail("float")),
@@ -332,7 +342,9 @@ impl ParamValue {
                 if ok {
                     Ok(v)
                 } else if let (ParamType::ListOfFloat, ParamValue::IntList(xs)) = (ty, &v) {
-                    Ok(ParamValue::FloatList(xs.iter().map(|&x| x as f64).collect()))
+                    Ok(ParamValue::FloatList(
+                        xs.iter().map(|&x| x as f64).collect(),
+                    ))
                 } else {
                     Err(fail("a list of that type"))
                 }
@@ -492,7 +504,10 @@ pub fn yaml_key(s: &str) -> String {
         && s.chars()
             .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '.' | '/' | '*'))
         && !s.starts_with('*')
-        && !matches!(resolve_plain(s), Scalar::Bool(_) | Scalar::Null | Scalar::Int(_) | Scalar::Float(_));
+        && !matches!(
+            resolve_plain(s),
+            Scalar::Bool(_) | Scalar::Null | Scalar::Int(_) | Scalar::Float(_)
+        );
     if plain {
         s.to_string()
     } else {
@@ -553,14 +568,29 @@ mod tests {
     #[test]
     fn typed_coercion_as_python() {
         use ParamValue::*;
-        assert_eq!(ParamValue::coerce("1", Some(ParamType::Float)), Ok(Float(1.0)));
-        assert_eq!(ParamValue::coerce("1e3", Some(ParamType::Float)), Ok(Float(1000.0)));
+        assert_eq!(
+            ParamValue::coerce("1", Some(ParamType::Float)),
+            Ok(Float(1.0))
+        );
+        assert_eq!(
+            ParamValue::coerce("1e3", Some(ParamType::Float)),
+            Ok(Float(1000.0))
+        );
         assert_eq!(ParamValue::coerce(" 2 ", Some(ParamType::Int)), Ok(Int(2)));
         assert!(ParamValue::coerce("2.0", Some(ParamType::Int)).is_err());
-        assert_eq!(ParamValue::coerce("1", Some(ParamType::Bool)), Ok(Bool(true)));
-        assert_eq!(ParamValue::coerce("False", Some(ParamType::Bool)), Ok(Bool(false)));
+        assert_eq!(
+            ParamValue::coerce("1", Some(ParamType::Bool)),
+            Ok(Bool(true))
+        );
+        assert_eq!(
+            ParamValue::coerce("False", Some(ParamType::Bool)),
+            Ok(Bool(false))
+        );
         assert!(ParamValue::coerce("2", Some(ParamType::Bool)).is_err());
-        assert_eq!(ParamValue::coerce("007", Some(ParamType::Str)), Ok(Str("007".into())));
+        assert_eq!(
+            ParamValue::coerce("007", Some(ParamType::Str)),
+            Ok(Str("007".into()))
+        );
         assert_eq!(ParamValue::coerce("", None), Ok(Str(String::new())));
         assert_eq!(
             ParamValue::coerce("[1, 2]", Some(ParamType::ListOfFloat)),
@@ -615,7 +645,10 @@ mod tests {
         assert_eq!(ParamValue::Bool(true).to_python(), "True");
         assert_eq!(ParamValue::Str("abc".into()).to_python(), "abc");
         assert_eq!(ParamValue::StrList(vec!["a".into()]).to_python(), "['a']");
-        assert_eq!(ParamValue::FloatList(vec![1.0, 0.5]).to_python(), "[1.0, 0.5]");
+        assert_eq!(
+            ParamValue::FloatList(vec![1.0, 0.5]).to_python(),
+            "[1.0, 0.5]"
+        );
     }
 
     #[test]

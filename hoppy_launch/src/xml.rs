@@ -52,15 +52,33 @@ pub fn parse_str(text: &str, path: &Path) -> Result<LaunchFile> {
 
 /// Elements of ROS 2 launch XML that this launcher deliberately does not implement.
 const UNSUPPORTED: &[(&str, &str)] = &[
-    ("timer", "delayed actions need launch's event loop; start the process directly"),
-    ("ros_timer", "delayed actions need launch's event loop; start the process directly"),
-    ("shutdown", "every process already stops the launch when it exits"),
+    (
+        "timer",
+        "delayed actions need launch's event loop; start the process directly",
+    ),
+    (
+        "ros_timer",
+        "delayed actions need launch's event loop; start the process directly",
+    ),
+    (
+        "shutdown",
+        "every process already stops the launch when it exits",
+    ),
     ("node_container", "composable nodes need rclcpp_components"),
-    ("load_composable_node", "composable nodes need rclcpp_components"),
-    ("set_use_sim_time", "it needs a running rclpy node; use <set_parameter name=\"use_sim_time\">"),
+    (
+        "load_composable_node",
+        "composable nodes need rclcpp_components",
+    ),
+    (
+        "set_use_sim_time",
+        "it needs a running rclpy node; use <set_parameter name=\"use_sim_time\">",
+    ),
     ("set_ros_log_dir", "log directories follow ROS_LOG_DIR"),
     ("append_env", "use <set_env> with $(env NAME) in the value"),
-    ("reset", "use <group scoped=\"true\" forwarding=\"false\"> with <keep>"),
+    (
+        "reset",
+        "use <group scoped=\"true\" forwarding=\"false\"> with <keep>",
+    ),
     ("reset_env", "use a scoped <group>"),
 ];
 
@@ -263,7 +281,10 @@ impl Reader<'_, '_> {
                 Action::Arg(ArgDecl {
                     name: self.required(n, "name")?.to_string(),
                     default: self.opt_template(n, "default")?,
-                    description: n.attribute("description").unwrap_or("no description given").to_string(),
+                    description: n
+                        .attribute("description")
+                        .unwrap_or("no description given")
+                        .to_string(),
                     choices,
                 })
             }
@@ -281,7 +302,10 @@ impl Reader<'_, '_> {
                 for c in self.children(n, &["arg"])? {
                     self.attrs(c, &["name", "value"])?;
                     self.children(c, &[])?;
-                    args.push((self.req_template(c, "name")?, self.req_template(c, "value")?));
+                    args.push((
+                        self.req_template(c, "name")?,
+                        self.req_template(c, "value")?,
+                    ));
                 }
                 Action::Include {
                     file: self.req_template(n, "file")?,
@@ -295,7 +319,10 @@ impl Reader<'_, '_> {
                     if c.tag_name().name() == "keep" {
                         self.attrs(c, &["name", "value"])?;
                         self.children(c, &[])?;
-                        keep.push((self.req_template(c, "name")?, self.req_template(c, "value")?));
+                        keep.push((
+                            self.req_template(c, "name")?,
+                            self.req_template(c, "value")?,
+                        ));
                     }
                 }
                 Action::Group {
@@ -358,7 +385,15 @@ impl Reader<'_, '_> {
                 Action::Process(Box::new(p))
             }
             "node" => {
-                let node_attrs = ["pkg", "exec", "name", "namespace", "exec_name", "args", "ros_args"];
+                let node_attrs = [
+                    "pkg",
+                    "exec",
+                    "name",
+                    "namespace",
+                    "exec_name",
+                    "args",
+                    "ros_args",
+                ];
                 self.attrs(n, &[PROCESS_ATTRS, &node_attrs].concat())?;
                 let mut p = self.process(n, &["env", "param", "remap"])?;
                 p.label = self.opt_template(n, "exec_name")?;
@@ -415,7 +450,10 @@ impl Reader<'_, '_> {
             if c.tag_name().name() == "env" {
                 self.attrs(c, &["name", "value"])?;
                 self.children(c, &[])?;
-                env.push((self.req_template(c, "name")?, self.req_template(c, "value")?));
+                env.push((
+                    self.req_template(c, "name")?,
+                    self.req_template(c, "value")?,
+                ));
             }
         }
         // Accepted for compatibility; pipes are used either way.
@@ -445,7 +483,9 @@ impl Reader<'_, '_> {
             reason,
         };
         let text = match ty {
-            None if raw.is_empty() => return Ok(ValueSpec::Literal(ParamValue::Str(String::new()))),
+            None if raw.is_empty() => {
+                return Ok(ValueSpec::Literal(ParamValue::Str(String::new())))
+            }
             None => match ParamValue::from_yaml(raw).map_err(invalid)? {
                 ParamValue::Str(s) => s,
                 v @ ParamValue::StrList(_) => {
@@ -471,7 +511,10 @@ impl Reader<'_, '_> {
     }
 
     fn param(&self, n: Node) -> Result<ParamSpec> {
-        self.attrs(n, &["name", "value", "type", "value-sep", "from", "allow_substs"])?;
+        self.attrs(
+            n,
+            &["name", "value", "type", "value-sep", "from", "allow_substs"],
+        )?;
         let at = self.at(n);
         match (n.attribute("from"), n.attribute("name")) {
             (Some(_), Some(_)) => Err(LaunchError::Invalid {
@@ -598,9 +641,15 @@ mod tests {
 
     #[test]
     fn unknown_attribute_names_it_and_its_line() {
-        let err = parse("<launch>\n\n<node pkg=\"p\" exec=\"e\" nmae=\"x\"/></launch>").unwrap_err();
+        let err =
+            parse("<launch>\n\n<node pkg=\"p\" exec=\"e\" nmae=\"x\"/></launch>").unwrap_err();
         match err {
-            LaunchError::UnknownAttribute { at, attribute, element, .. } => {
+            LaunchError::UnknownAttribute {
+                at,
+                attribute,
+                element,
+                ..
+            } => {
                 assert_eq!(at.line, 3);
                 assert_eq!(attribute, "nmae");
                 assert_eq!(element, "node");
@@ -608,15 +657,22 @@ mod tests {
             other => panic!("unexpected {other}"),
         }
         // `if` on a <param> is not accepted by ROS 2 launch either.
-        let err = parse("<launch><node exec=\"e\"><param name=\"a\" value=\"1\" if=\"true\"/></node></launch>")
-            .unwrap_err();
-        assert!(matches!(err, LaunchError::UnknownAttribute { ref attribute, .. } if attribute == "if"));
+        let err = parse(
+            "<launch><node exec=\"e\"><param name=\"a\" value=\"1\" if=\"true\"/></node></launch>",
+        )
+        .unwrap_err();
+        assert!(
+            matches!(err, LaunchError::UnknownAttribute { ref attribute, .. } if attribute == "if")
+        );
     }
 
     #[test]
     fn unsupported_elements_say_why() {
         let err = parse("<launch><timer period=\"1\"/></launch>").unwrap_err();
-        assert!(matches!(err, LaunchError::Unsupported { ref what, .. } if what == "<timer>"), "{err}");
+        assert!(
+            matches!(err, LaunchError::Unsupported { ref what, .. } if what == "<timer>"),
+            "{err}"
+        );
     }
 
     #[test]
@@ -637,8 +693,14 @@ mod tests {
             parse("<launch><let name=\"a\" value=\"$(var b\"/></launch>"),
             Err(LaunchError::Invalid { .. })
         ));
-        assert!(matches!(parse("<robot/>"), Err(LaunchError::Invalid { .. })));
-        assert!(matches!(parse("<launch><arg"), Err(LaunchError::Xml { .. })));
+        assert!(matches!(
+            parse("<robot/>"),
+            Err(LaunchError::Invalid { .. })
+        ));
+        assert!(matches!(
+            parse("<launch><arg"),
+            Err(LaunchError::Xml { .. })
+        ));
         assert!(matches!(
             parse("<launch>text</launch>"),
             Err(LaunchError::Invalid { .. })
@@ -658,17 +720,27 @@ mod tests {
              </node></launch>",
         )
         .unwrap();
-        let Action::Process(p) = &f.actions[0].action else { panic!() };
+        let Action::Process(p) = &f.actions[0].action else {
+            panic!()
+        };
         let params = &p.node.as_ref().unwrap().params;
         let value = |i: usize| match &params[i] {
-            ParamSpec::Entry(ParamEntry { kind: ParamEntryKind::Value(v), .. }) => v.clone(),
+            ParamSpec::Entry(ParamEntry {
+                kind: ParamEntryKind::Value(v),
+                ..
+            }) => v.clone(),
             _ => panic!(),
         };
-        assert!(matches!(value(0), ValueSpec::Literal(ParamValue::Int(1000))));
+        assert!(matches!(
+            value(0),
+            ValueSpec::Literal(ParamValue::Int(1000))
+        ));
         assert!(matches!(value(1), ValueSpec::Literal(ParamValue::Float(f)) if f == 1.0));
         assert!(matches!(value(2), ValueSpec::Literal(ParamValue::Str(ref s)) if s == "1"));
         assert!(matches!(value(3), ValueSpec::Template(_, None)));
-        assert!(matches!(&params[4], ParamSpec::Entry(ParamEntry { kind: ParamEntryKind::Nested(n), .. }) if n.len() == 1));
+        assert!(
+            matches!(&params[4], ParamSpec::Entry(ParamEntry { kind: ParamEntryKind::Nested(n), .. }) if n.len() == 1)
+        );
         assert!(matches!(&params[5], ParamSpec::File { .. }));
     }
 }

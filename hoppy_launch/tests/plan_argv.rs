@@ -11,7 +11,11 @@ use hoppy_launch::{plan, LaunchError};
 #[test]
 fn node_command_line_is_what_launch_ros_builds() {
     let dir = scratch("argv");
-    let p = plan(Path::new("nodes.launch.xml"), &options(&dir, &[("speed", "1.25")])).unwrap();
+    let p = plan(
+        Path::new("nodes.launch.xml"),
+        &options(&dir, &[("speed", "1.25")]),
+    )
+    .unwrap();
     assert_eq!(p.processes.len(), 2);
     let d = dir.display();
     let sim = &p.processes[0];
@@ -56,10 +60,16 @@ fn node_command_line_is_what_launch_ros_builds() {
             "/**:\n  ros__parameters:\n    mode: 'physical'\n",
         ]
     );
-    assert_eq!(sim.env_changes.get("FAKE_MARK"), Some(&Some("x y".to_string())));
+    assert_eq!(
+        sim.env_changes.get("FAKE_MARK"),
+        Some(&Some("x y".to_string()))
+    );
     let node = sim.node.as_ref().unwrap();
     assert_eq!(node.namespace.as_deref(), Some("/hoppy/sim_ns"));
-    assert_eq!(node.parameters, s(&["use_sim_time", "speed", "rate", "gains.kp", "gains.kd"]));
+    assert_eq!(
+        node.parameters,
+        s(&["use_sim_time", "speed", "rate", "gains.kp", "gains.kd"])
+    );
 
     // Outside the group: no namespace, no name, the wildcard key; global parameter and remap.
     let ctl = &p.processes[1];
@@ -89,12 +99,21 @@ fn arguments_lets_groups_and_includes() {
     assert_eq!(
         argv,
         [
-            s(&["included", "hi-reference", "from-env", &data().display().to_string()]),
+            s(&[
+                "included",
+                "hi-reference",
+                "from-env",
+                &data().display().to_string()
+            ]),
             // <let> in an include leaks (includes are not scoped), in a group it does not.
             s(&["hi-reference", "from-include", "not-leaked"]),
         ]
     );
-    assert_eq!(p.processes[0].argv[0], fake_node(), "bare names are looked up on PATH");
+    assert_eq!(
+        p.processes[0].argv[0],
+        fake_node(),
+        "bare names are looked up on PATH"
+    );
     assert_eq!(p.processes[1].label, "ref-2");
     assert_eq!(p.messages, s(&["[INFO] [launch.user]: mode is reference"]));
     let mode = p.arguments.iter().find(|a| a.name == "mode").unwrap();
@@ -102,12 +121,21 @@ fn arguments_lets_groups_and_includes() {
     assert_eq!(mode.value.as_deref(), Some("reference"));
 
     // An override switches the conditional processes; env fallback applies.
-    let p = plan(Path::new("args.launch.xml"), &options(&dir, &[("mode", "physical")])).unwrap();
+    let p = plan(
+        Path::new("args.launch.xml"),
+        &options(&dir, &[("mode", "physical")]),
+    )
+    .unwrap();
     let argv: Vec<Vec<String>> = p.processes.iter().map(|p| p.argv[1..].to_vec()).collect();
     assert_eq!(
         argv,
         [
-            s(&["included", "hi-physical", "fallback", &data().display().to_string()]),
+            s(&[
+                "included",
+                "hi-physical",
+                "fallback",
+                &data().display().to_string()
+            ]),
             s(&["physical"])
         ]
     );
@@ -116,8 +144,16 @@ fn arguments_lets_groups_and_includes() {
 #[test]
 fn argument_errors_name_the_argument() {
     let dir = scratch("argerr");
-    match plan(Path::new("args.launch.xml"), &options(&dir, &[("mode", "fast")])) {
-        Err(LaunchError::InvalidChoice { name, value, choices, at }) => {
+    match plan(
+        Path::new("args.launch.xml"),
+        &options(&dir, &[("mode", "fast")]),
+    ) {
+        Err(LaunchError::InvalidChoice {
+            name,
+            value,
+            choices,
+            at,
+        }) => {
             assert_eq!((name.as_str(), value.as_str()), ("mode", "fast"));
             assert_eq!(choices, "reference, physical");
             assert_eq!(at.line, 4);
@@ -140,13 +176,21 @@ fn argument_errors_name_the_argument() {
     }
     // A top-level required argument comes from the command line.
     let f = dir.join("required.launch.xml");
-    std::fs::write(&f, "<launch>\n<arg name=\"port\" description=\"serial port\"/>\n</launch>").unwrap();
+    std::fs::write(
+        &f,
+        "<launch>\n<arg name=\"port\" description=\"serial port\"/>\n</launch>",
+    )
+    .unwrap();
     let err = plan(&f, &options(&dir, &[])).unwrap_err();
     assert!(err.to_string().contains("port:=VALUE"), "{err}");
     assert!(plan(&f, &options(&dir, &[("port", "/dev/x")])).is_ok());
     // Undeclared command-line arguments are warned about.
     let p = plan(&f, &options(&dir, &[("port", "/dev/x"), ("prot", "1")])).unwrap();
-    assert!(p.messages.iter().any(|m| m.contains("`prot`")), "{:?}", p.messages);
+    assert!(
+        p.messages.iter().any(|m| m.contains("`prot`")),
+        "{:?}",
+        p.messages
+    );
 }
 
 #[test]
@@ -163,7 +207,13 @@ fn conditions_and_substitution_errors() {
     )
     .unwrap();
     assert_eq!(plan(&f, &options(&dir, &[])).unwrap().processes.len(), 3);
-    assert_eq!(plan(&f, &options(&dir, &[("on", "0")])).unwrap().processes.len(), 0);
+    assert_eq!(
+        plan(&f, &options(&dir, &[("on", "0")]))
+            .unwrap()
+            .processes
+            .len(),
+        0
+    );
     match plan(&f, &options(&dir, &[("on", "maybe")])) {
         Err(LaunchError::Condition { at, value, .. }) => {
             assert_eq!(value, "maybe");
@@ -171,28 +221,52 @@ fn conditions_and_substitution_errors() {
         }
         other => panic!("unexpected {other:?}"),
     }
-    std::fs::write(&f, "<launch>\n\n<executable cmd=\"fake_node $(var nope)\"/></launch>").unwrap();
+    std::fs::write(
+        &f,
+        "<launch>\n\n<executable cmd=\"fake_node $(var nope)\"/></launch>",
+    )
+    .unwrap();
     let err = plan(&f, &options(&dir, &[])).unwrap_err();
     let msg = err.to_string();
     assert!(msg.contains(":3") && msg.contains("`nope`"), "{msg}");
     std::fs::write(&f, "<launch><executable cmd=\"$(eval 1+1)\"/></launch>").unwrap();
-    assert!(matches!(plan(&f, &options(&dir, &[])), Err(LaunchError::Unsupported { .. })));
+    assert!(matches!(
+        plan(&f, &options(&dir, &[])),
+        Err(LaunchError::Unsupported { .. })
+    ));
 }
 
 #[test]
 fn packages_and_executables_must_exist() {
     let dir = scratch("pkgs");
     let f = dir.join("p.launch.xml");
-    std::fs::write(&f, "<launch><node pkg=\"pkg_c\" exec=\"fake_node\"/></launch>").unwrap();
-    assert!(matches!(plan(&f, &options(&dir, &[])), Err(LaunchError::PackageNotFound { .. })));
-    std::fs::write(&f, "<launch><node pkg=\"pkg_a\" exec=\"not_built\"/></launch>").unwrap();
-    assert!(matches!(plan(&f, &options(&dir, &[])), Err(LaunchError::ExecutableNotFound { .. })));
+    std::fs::write(
+        &f,
+        "<launch><node pkg=\"pkg_c\" exec=\"fake_node\"/></launch>",
+    )
+    .unwrap();
+    assert!(matches!(
+        plan(&f, &options(&dir, &[])),
+        Err(LaunchError::PackageNotFound { .. })
+    ));
+    std::fs::write(
+        &f,
+        "<launch><node pkg=\"pkg_a\" exec=\"not_built\"/></launch>",
+    )
+    .unwrap();
+    assert!(matches!(
+        plan(&f, &options(&dir, &[])),
+        Err(LaunchError::ExecutableNotFound { .. })
+    ));
     // A dry run shows where it would be and says it does not exist.
     let mut opts = options(&dir, &[]);
     opts.require_executables = false;
     let p = plan(&f, &opts).unwrap();
     assert!(!p.processes[0].program_exists);
-    assert_eq!(p.processes[0].argv[0], bin().join("not_built").display().to_string());
+    assert_eq!(
+        p.processes[0].argv[0],
+        bin().join("not_built").display().to_string()
+    );
     assert!(p.render_text().contains("does not exist"));
 }
 
@@ -201,7 +275,10 @@ fn include_cycles_are_detected() {
     let dir = scratch("cycle");
     let f = dir.join("self.launch.xml");
     std::fs::write(&f, "<launch><include file=\"$(filename)\"/></launch>").unwrap();
-    assert!(matches!(plan(&f, &options(&dir, &[])), Err(LaunchError::IncludeCycle { .. })));
+    assert!(matches!(
+        plan(&f, &options(&dir, &[])),
+        Err(LaunchError::IncludeCycle { .. })
+    ));
 }
 
 #[test]
@@ -220,7 +297,19 @@ fn launch_prefix_shell_and_timeouts() {
     let env_path = p.processes[0].argv[0].clone();
     assert_eq!(p.processes[0].argv, s(&["env", "FOO=1", &fake_node(), "a"]));
     assert_eq!(env_path, "env");
-    assert_eq!(p.processes[0].label, "env-1", "ros2 launch labels by the prefixed program");
-    assert_eq!((p.processes[0].sigterm_timeout, p.processes[0].sigkill_timeout), (0.5, 2.0));
-    assert_eq!(p.processes[1].argv, s(&["/bin/sh", "-c", "echo hi && echo there"]));
+    assert_eq!(
+        p.processes[0].label, "env-1",
+        "ros2 launch labels by the prefixed program"
+    );
+    assert_eq!(
+        (
+            p.processes[0].sigterm_timeout,
+            p.processes[0].sigkill_timeout
+        ),
+        (0.5, 2.0)
+    );
+    assert_eq!(
+        p.processes[1].argv,
+        s(&["/bin/sh", "-c", "echo hi && echo there"])
+    );
 }

@@ -9,7 +9,9 @@ use std::time::{Duration, Instant};
 
 use common::*;
 use hoppy_launch::signals::{SIGINT, SIGKILL, SIGTERM};
-use hoppy_launch::{plan, run, Capture, ExitPolicy, ExitState, Plan, RunOptions, StopHandle, StopReason, Stream};
+use hoppy_launch::{
+    plan, run, Capture, ExitPolicy, ExitState, Plan, RunOptions, StopHandle, StopReason, Stream,
+};
 
 fn opts(capture: &Arc<Capture>) -> RunOptions {
     RunOptions {
@@ -30,8 +32,18 @@ fn plan_of(tag: &str, xml: &str, args: &[(&str, &str)]) -> Plan {
 /// Waits until every process printed `ready` (or the timeout).
 fn wait_ready(c: &Capture, n: usize) {
     let t0 = Instant::now();
-    while c.stream(Stream::Stdout).iter().filter(|l| l.ends_with("] ready")).count() < n {
-        assert!(t0.elapsed() < Duration::from_secs(10), "processes did not start: {:?}", c.lines());
+    while c
+        .stream(Stream::Stdout)
+        .iter()
+        .filter(|l| l.ends_with("] ready"))
+        .count()
+        < n
+    {
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "processes did not start: {:?}",
+            c.lines()
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
 }
@@ -72,7 +84,10 @@ fn processes_receive_exactly_the_planned_argv_and_env() {
     assert!(lines_of(&c, "fake_node-1").contains(&"env FAKE_MARK=x y".to_string()));
     assert!(lines_of(&c, "fake_node-2").contains(&"env FAKE_MARK=unset".to_string()));
     // stderr is prefixed too, on stderr.
-    assert!(c.stream(Stream::Stderr).iter().any(|l| l.starts_with("[fake_node-2] stderr line of ")));
+    assert!(c
+        .stream(Stream::Stderr)
+        .iter()
+        .any(|l| l.starts_with("[fake_node-2] stderr line of ")));
     assert!(report.success(), "{report:?}");
     assert_eq!(report.reason, StopReason::Requested(SIGINT));
     // Generated files are removed afterwards.
@@ -101,13 +116,21 @@ fn stop_request_is_forwarded_once_as_sigint() {
     }
     for label in ["a-1", "b-2"] {
         let got = lines_of(&c, label);
-        assert_eq!(got.iter().filter(|l| *l == "got INT").count(), 1, "{label}: {got:?}");
+        assert_eq!(
+            got.iter().filter(|l| *l == "got INT").count(),
+            1,
+            "{label}: {got:?}"
+        );
     }
 }
 
 #[test]
 fn sigterm_request_is_forwarded_as_sigterm() {
-    let p = plan_of("term", "<launch><executable cmd=\"fake_node\" name=\"a\" output=\"screen\"/></launch>", &[]);
+    let p = plan_of(
+        "term",
+        "<launch><executable cmd=\"fake_node\" name=\"a\" output=\"screen\"/></launch>",
+        &[],
+    );
     let c = Arc::new(Capture::default());
     let o = opts(&c);
     let stop = o.stop.clone();
@@ -149,7 +172,8 @@ fn one_death_stops_the_others_and_fails_the_launch() {
     assert!(lines_of(&c, "survivor-1").contains(&"got INT".to_string()));
     let err = c.stream(Stream::Stderr);
     assert!(
-        err.iter().any(|l| l.contains("[dier-2]: process has died") && l.contains("exit code 3")),
+        err.iter()
+            .any(|l| l.contains("[dier-2]: process has died") && l.contains("exit code 3")),
         "{err:?}"
     );
 }
@@ -166,7 +190,9 @@ fn clean_exit_also_stops_the_launch_successfully() {
     );
     let c = Arc::new(Capture::default());
     let r = run(&p, &opts(&c)).unwrap();
-    assert!(matches!(r.reason, StopReason::ProcessExited { ref label, exit: ExitState::Code(0) } if label == "job-2"));
+    assert!(
+        matches!(r.reason, StopReason::ProcessExited { ref label, exit: ExitState::Code(0) } if label == "job-2")
+    );
     assert!(r.success(), "{r:?}");
     assert_eq!(r.outcomes[0].signals_sent, [SIGINT]);
 }
@@ -184,7 +210,10 @@ fn ros_launch_policy_keeps_others_unless_on_exit_shutdown() {
     o.policy = ExitPolicy::RosLaunch;
     let r = run(&p, &o).unwrap();
     // `short` ending did not stop anything; `long` (on_exit=shutdown) did.
-    assert!(matches!(r.reason, StopReason::ProcessExited { ref label, .. } if label == "long-2"), "{r:?}");
+    assert!(
+        matches!(r.reason, StopReason::ProcessExited { ref label, .. } if label == "long-2"),
+        "{r:?}"
+    );
     assert_eq!(r.outcomes[0].signals_sent, Vec::<i32>::new());
     assert_eq!(r.outcomes[2].signals_sent, [SIGINT]);
     assert!(r.success());
@@ -240,7 +269,10 @@ fn second_request_escalates_immediately() {
     stop.request(SIGINT);
     let r = h.join().unwrap();
     assert_eq!(r.outcomes[0].signals_sent, [SIGINT, SIGTERM]);
-    assert!(t0.elapsed() < Duration::from_secs(4), "did not wait for the 5 s sigterm_timeout");
+    assert!(
+        t0.elapsed() < Duration::from_secs(4),
+        "did not wait for the 5 s sigterm_timeout"
+    );
 }
 
 #[test]
@@ -305,16 +337,27 @@ fn log_output_goes_to_a_file_and_stderr_still_to_screen() {
     o.log_dir = Some(logs.clone());
     let r = run(&p, &o).unwrap();
     assert!(r.success());
-    assert!(lines_of(&c, "l-1").is_empty(), "stdout must not reach the screen");
-    assert!(c.stream(Stream::Stderr).iter().any(|l| l.starts_with("[l-1] stderr line")));
+    assert!(
+        lines_of(&c, "l-1").is_empty(),
+        "stdout must not reach the screen"
+    );
+    assert!(c
+        .stream(Stream::Stderr)
+        .iter()
+        .any(|l| l.starts_with("[l-1] stderr line")));
     let log = std::fs::read_to_string(logs.join("l-1.log")).unwrap();
-    assert!(log.contains("arg: logged") && log.contains("stderr line"), "{log}");
+    assert!(
+        log.contains("arg: logged") && log.contains("stderr line"),
+        "{log}"
+    );
 }
 
 #[test]
 fn stop_handle_is_shareable() {
     let s = StopHandle::new();
     let t = s.clone();
-    std::thread::spawn(move || t.request(SIGINT)).join().unwrap();
+    std::thread::spawn(move || t.request(SIGINT))
+        .join()
+        .unwrap();
     assert_eq!(s.requests(), 1);
 }

@@ -49,18 +49,23 @@ pub fn resolver() -> Resolver {
         bin_dirs: vec![bin()],
         source_packages,
         prefixes: Vec::new(),
+        share_views: None,
     }
 }
 
 pub fn options(params_dir: &Path, args: &[(&str, &str)]) -> PlanOptions {
     PlanOptions {
-        arguments: args.iter().map(|(k, v)| (k.to_string(), v.to_string())).collect(),
+        arguments: args
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect(),
         env: env(),
         params_dir: params_dir.to_path_buf(),
         cwd: data(),
         resolver: resolver(),
         require_executables: true,
         allow_missing_arguments: false,
+        env_overrides: BTreeMap::new(),
     }
 }
 
