@@ -432,3 +432,20 @@ pub fn plot_experiments(reports: &[&Report], path: &Path) -> Result<()> {
     };
     draw().map_err(output_err(path))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hip_polygon_vertices_match_the_model_spec() {
+        // |tau| <= 4.3578, |tau + 0.1391 w| <= 3.3356: a parallelogram.
+        let p = TorquePolygon::symmetric(4.3578, 0.1391, 3.3356);
+        let v = polygon_vertices(&p);
+        assert_eq!(v.len(), 4, "{v:?}");
+        for (w, tau) in &v {
+            assert!((tau.abs() - 4.3578).abs() < 1e-9);
+            assert!(((tau + 0.1391 * w).abs() - 3.3356).abs() < 1e-9);
+        }
+    }
+}

@@ -236,3 +236,53 @@ impl fmt::Display for Summary {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::JointSamples;
+
+    fn yaw_run(rate: f64, q0: f64, seconds: f64) -> BagData {
+        let n = (seconds * 1000.0) as usize;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * 1e-3).collect();
+        BagData {
+            joints: JointSamples {
+                q: t.iter().map(|&t| [q0 + rate * t, 0.0, 0.0, 0.0]).collect(),
+                dq: vec![[rate, 0.0, 0.0, 0.0]; n],
+                effort: vec![[0.0; 4]; n],
+                t,
+            },
+            ..BagData::default()
+        }
+    }
+
+    #[test]
+    fn laps_in_both_directions_give_the_speed() {
+        let r = 0.556;
+        for rate in [2.0, -2.0] {
+            let data = yaw_run(rate, 0.1 * rate.signum(), 10.0);
+            let laps = laps(&data, r);
+            // 20 rad in 10 s from ±0.1: crossings of ±2π, ±4π, ±6π: 2 laps.
+            assert_eq!(laps.len(), 2, "rate {rate}");
+            for lap in &laps {
+                assert!((lap.time_s - TAU / 2.0).abs() < 1e-9);
+                assert!((lap.speed_mps - 2.0 * r).abs() < 1e-9);
+            }
+        }
+        assert!(laps(&yaw_run(0.1, 0.0, 5.0), r).is_empty());
+    }
+
+    #[test]
+    fn stats_ignore_non_finite_values() {
+        let s = Stat::of([1.0, f64::NAN, 3.0]);
+        assert_eq!((s.n, s.mean), (2, 2.0));
+        assert!((s.std - 2f64.sqrt()).abs() < 1e-12);
+        assert!(Stat::of([]).mean.is_nan());
+    }
+
+    #[test]
+    fn slope_of_a_line_and_of_constant_speed() {
+        assert!((slope(&[(1.0, 0.2), (2.0, 0.15), (3.0, 0.1)]) + 0.05).abs() < 1e-12);
+        assert!(slope(&[(1.5, 0.12), (1.5, 0.13)]).is_nan());
+    }
+}

@@ -4,10 +4,15 @@
 //! /clock (12 B), the messages the nodes publish at 1 kHz. The bench writes 20 s of traffic as
 //! fast as it can and prints, per chunk compression: the time per step (mean, p99, max: the
 //! max includes chunk commits and metadata.yaml rewrites) and how many times faster than real
-//! time the writer is. Results (2-core box, shared, release):
+//! time the writer is. `HOPPY_BENCH_VERBOSE=1` also lists the steps over 500 us (commits).
+//!
+//! Results, 2-core shared box, release, while other builds ran (README.md "Measured"):
 //!
 //! ```text
-//! see README.md "Measured"
+//! compression  mean_us/step  p99_us  max_us  x_realtime  MB_written
+//! none                 7.78     6.4   13386         113       11.69
+//! zstd                 8.50     5.2   12449         107        1.75
+//! lz4                 13.42    14.4   36069          68        2.11
 //! ```
 
 use std::time::Instant;
