@@ -1,4 +1,16 @@
-fn main() {
-    eprintln!("not implemented yet");
-    std::process::exit(2);
+//! `hoppy_sim_node`: the HOPPY simulator as a ROS 2 node.
+//!
+//! Publishes `/clock`, `/joint_states`, `/contact`, `/robot_description`, `/tf`, `/hop_summary`
+//! and `/diagnostics`; subscribes `/motor_voltage`. Standard `--ros-args`; parameters below.
+
+mod node;
+
+fn main() -> std::process::ExitCode {
+    match node::run(std::env::args()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("hoppy_sim_node: error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
 }

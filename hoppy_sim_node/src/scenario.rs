@@ -281,19 +281,21 @@ mod tests {
 
     #[test]
     fn kick_force_and_breakpoints() {
-        let mut s = Scenario::default();
-        s.kicks = vec![
-            Kick {
-                t: 1.0,
-                duration: 0.1,
-                force: [0.0, 5.0, 0.0],
-            },
-            Kick {
-                t: 0.5,
-                duration: 0.0,
-                force: [1.0, 0.0, 0.0],
-            },
-        ];
+        let s = Scenario {
+            kicks: vec![
+                Kick {
+                    t: 1.0,
+                    duration: 0.1,
+                    force: [0.0, 5.0, 0.0],
+                },
+                Kick {
+                    t: 0.5,
+                    duration: 0.0,
+                    force: [1.0, 0.0, 0.0],
+                },
+            ],
+            ..Scenario::default()
+        };
         assert_eq!(s.kick_force(1.05), [0.0, 5.0, 0.0]);
         assert_eq!(s.kick_force(1.1), [0.0; 3]);
         assert_eq!(s.breakpoints(), vec![0.5, 1.0, 1.1]);

@@ -1,0 +1,663 @@
+//! The ROS adapter of the simulator: parameters, topics and the stepping loop around
+//! [`hoppy_sim_node::Stepper`].
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use hoppy_description::HoppyModel;
+use hoppy_ros::msgs::builtin_interfaces::Time;
+use hoppy_ros::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
+use hoppy_ros::msgs::geometry_msgs::{Quaternion, Transform, TransformStamped, Vector3};
+use hoppy_ros::msgs::rosgraph_msgs::Clock;
+use hoppy_ros::msgs::sensor_msgs::JointState;
+use hoppy_ros::msgs::std_msgs::{self, Header};
+use hoppy_ros::msgs::tf2_msgs::TFMessage;
+use hoppy_ros::msgs::{Contact, HopSummary, MotorVoltage};
+use hoppy_ros::validate::MotorVoltageCheck;
+use hoppy_ros::{qos, Node, NodeBuilder, ParamDecl, Publisher, Subscription};
+use hoppy_sim_node::{
+    Command, ContactEvent, Engine, Event, FidelityMode, HopRecord, Measurement, Scenario,
+    SensorModel, SensorParams, SimParams, Stepper,
+};
+use nalgebra::{Rotation3, UnitQuaternion};
+
+const NODE_NAME: &str = "hoppy_sim";
+const ACTUATED: [&str; 2] = ["hip_joint", "knee_joint"];
+
+/// How the simulation advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stepping {
+    /// Each step waits for the command stamped for it: deterministic, as fast as possible.
+    Lockstep,
+    /// Steps on the wall clock, holding the latest command.
+    Realtime,
+}
+
+/// Everything the node reads from its parameters at start-up.
+struct Config {
+    stepping: Stepping,
+    period_ns: u64,
+    command_timeout_ns: u64,
+    lockstep_timeout: Duration,
+    hops: Option<u32>,
+    duration_ns: Option<u64>,
+    tf_every: u64,
+}
+
+struct Io {
+    clock: Publisher<Clock>,
+    joints: Publisher<JointState>,
+    contact: Publisher<Contact>,
+    tf: Option<Publisher<TFMessage>>,
+    hops: Publisher<HopSummary>,
+    diagnostics: Publisher<DiagnosticArray>,
+    commands: Subscription<MotorVoltage>,
+}
+
+/// Counters reported on `/diagnostics`.
+#[derive(Debug, Default)]
+struct Counters {
+    steps: u64,
+    missed: u64,
+    late: u64,
+    rejected: u64,
+    overruns: u64,
+    timeouts: u64,
+}
+
+/// The TF tree of the serial chain: each link relative to the previous one.
+struct TfTree {
+    names: Vec<String>,
+}
+
+pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
+    let builder = NodeBuilder::from_args(args, NODE_NAME)?;
+    if builder.user_args().len() > 1 {
+        bail!(
+            "unexpected arguments {:?}: hoppy_sim_node takes only --ros-args (parameters: mode, \
+             stepping, rate, command_timeout, lockstep_timeout, seed, position_noise, force_noise, \
+             contact_threshold, scenario_file, urdf_path, hops, duration, publish_tf, tf_rate)",
+            &builder.user_args()[1..]
+        );
+    }
+    let mut node = builder.build().context("starting the node")?;
+    let p = declare_params(&node)?;
+    let (model, urdf_text) = load_model(&p.urdf_path)?;
+    let scenario = load_scenario(&p.scenario_file, p.hops, p.duration)?;
+    let sim_params = SimParams {
+        mode: p.mode,
+        ..SimParams::default()
+    };
+    let engine = Engine::new(model.clone(), sim_params, scenario).context("simulator settings")?;
+    let period = 1.0 / p.rate;
+    let sensors = SensorModel::new(
+        &model,
+        SensorParams {
+            ideal: p.mode == FidelityMode::Reference
+                && p.position_noise == 0.0
+                && p.force_noise == 0.0,
+            position_noise: [p.position_noise; 4],
+            force_noise: p.force_noise,
+            contact_threshold: p.contact_threshold,
+            seed: p.seed,
+            ..SensorParams::default()
+        },
+        period,
+    )
+    .context("sensor settings")?;
+    let cfg = Config {
+        stepping: p.stepping,
+        period_ns: (period * 1e9).round() as u64,
+        command_timeout_ns: (p.command_timeout * 1e9).round() as u64,
+        lockstep_timeout: Duration::from_secs_f64(p.lockstep_timeout),
+        hops: (p.hops > 0).then_some(p.hops as u32),
+        duration_ns: (p.duration > 0.0).then(|| (p.duration * 1e9).round() as u64),
+        tf_every: ((p.rate / p.tf_rate).round() as u64).max(1),
+    };
+    let mut stepper = Stepper::new(engine, sensors, cfg.period_ns)?;
+
+    let description = node.publisher::<std_msgs::String>("/robot_description", qos::LATCHED)?;
+    description.publish(std_msgs::String { data: urdf_text })?;
+    let io = Io {
+        clock: node.publisher("/clock", qos::CLOCK)?,
+        joints: node.publisher("/joint_states", qos::SENSOR_STREAM)?,
+        contact: node.publisher("/contact", qos::SENSOR_STREAM)?,
+        tf: if p.publish_tf {
+            Some(node.publisher("/tf", qos::TF)?)
+        } else {
+            None
+        },
+        hops: node.publisher("/hop_summary", qos::DEFAULT)?,
+        diagnostics: node.publisher("/diagnostics", qos::DEFAULT)?,
+        // Reliable reader: in lockstep every command matters.
+        commands: node.subscription("/motor_voltage", qos::SENSOR_STREAM)?,
+    };
+    let tf_tree = TfTree {
+        names: model
+            .kinematics(&hoppy_description::Q::zeros())
+            .frame_poses()
+            .into_iter()
+            .map(|(n, _)| n.to_string())
+            .collect(),
+    };
+    tracing::info!(
+        mode = ?p.mode,
+        stepping = ?cfg.stepping,
+        rate = p.rate,
+        "simulating HOPPY; waiting for commands on {}",
+        io.commands.topic()
+    );
+    let result = step_loop(&node, &io, &cfg, &mut stepper, &model, &tf_tree);
+    let s = stepper.state();
+    tracing::info!(
+        t = s.t,
+        hops = s.liftoffs,
+        "simulation stopped ({})",
+        match &result {
+            Ok(()) => "done".to_string(),
+            Err(e) => format!("{e:#}"),
+        }
+    );
+    result
+}
+
+struct NodeParams {
+    mode: FidelityMode,
+    stepping: Stepping,
+    rate: f64,
+    command_timeout: f64,
+    lockstep_timeout: f64,
+    seed: u64,
+    position_noise: f64,
+    force_noise: f64,
+    contact_threshold: f64,
+    scenario_file: String,
+    urdf_path: String,
+    hops: i64,
+    duration: f64,
+    publish_tf: bool,
+    tf_rate: f64,
+}
+
+fn declare_params(node: &Node) -> Result<NodeParams> {
+    let one_of = |allowed: &'static [&'static str]| {
+        move |v: &String| {
+            if allowed.contains(&v.as_str()) {
+                Ok(())
+            } else {
+                Err(format!("must be one of {allowed:?}"))
+            }
+        }
+    };
+    let mode = node
+        .declare_param(
+            ParamDecl::new("mode", "reference".to_string())
+                .read_only()
+                .description("fidelity: reference (as the original simulator) or physical")
+                .validate(one_of(&["reference", "physical"])),
+        )?
+        .get();
+    let stepping = node
+        .declare_param(
+            ParamDecl::new("stepping", "lockstep".to_string())
+                .read_only()
+                .description("lockstep (wait for each step's command) or realtime (wall clock)")
+                .validate(one_of(&["lockstep", "realtime"])),
+        )?
+        .get();
+    let f = |name: &str, default: f64, lo: f64, hi: f64, doc: &str| -> Result<f64> {
+        Ok(node
+            .declare_param(
+                ParamDecl::new(name, default)
+                    .range(lo, hi, 0.0)
+                    .read_only()
+                    .description(doc),
+            )?
+            .get())
+    };
+    let s = |name: &str, doc: &str| -> Result<String> {
+        Ok(node
+            .declare_param(
+                ParamDecl::new(name, String::new())
+                    .read_only()
+                    .description(doc),
+            )?
+            .get())
+    };
+    Ok(NodeParams {
+        mode: mode.parse().map_err(anyhow::Error::from)?,
+        stepping: if stepping == "realtime" {
+            Stepping::Realtime
+        } else {
+            Stepping::Lockstep
+        },
+        rate: f("rate", 1000.0, 10.0, 10000.0, "control/step rate (Hz)")?,
+        command_timeout: f(
+            "command_timeout",
+            0.05,
+            0.001,
+            10.0,
+            "zero volts when the last command is older than this (s, simulated time)",
+        )?,
+        lockstep_timeout: f(
+            "lockstep_timeout",
+            0.5,
+            0.001,
+            60.0,
+            "lockstep: wall time to wait for a step's command before zero volts (s)",
+        )?,
+        seed: node
+            .declare_param(
+                ParamDecl::new("seed", 1_i64)
+                    .range(0, i64::MAX, 1)
+                    .read_only()
+                    .description("seed of the sensor noise"),
+            )?
+            .get() as u64,
+        position_noise: f("position_noise", 0.0, 0.0, 1.0, "encoder noise std (rad)")?,
+        force_noise: f(
+            "force_noise",
+            0.0,
+            0.0,
+            100.0,
+            "contact force noise std (N)",
+        )?,
+        contact_threshold: f(
+            "contact_threshold",
+            5.0,
+            0.0,
+            100.0,
+            "normal force above which the contact sensor closes (N; physical mode)",
+        )?,
+        scenario_file: s(
+            "scenario_file",
+            "YAML scenario (q0, dq0, terrain.obstacles, kicks); empty: the default",
+        )?,
+        urdf_path: s("urdf_path", "URDF to simulate; empty: the packaged one")?,
+        hops: node
+            .declare_param(
+                ParamDecl::new("hops", 0_i64)
+                    .range(0, 1_000_000, 1)
+                    .read_only()
+                    .description("stop after this many hops (0: no limit)"),
+            )?
+            .get(),
+        duration: f(
+            "duration",
+            0.0,
+            0.0,
+            1e6,
+            "stop at this simulated time (s; 0: no limit)",
+        )?,
+        publish_tf: node
+            .declare_param(
+                ParamDecl::new("publish_tf", true)
+                    .read_only()
+                    .description("publish /tf for the robot's links"),
+            )?
+            .get(),
+        tf_rate: f("tf_rate", 100.0, 1.0, 10000.0, "rate of /tf (Hz)")?,
+    })
+}
+
+fn load_model(path: &str) -> Result<(Arc<HoppyModel>, String)> {
+    if path.is_empty() {
+        let model = HoppyModel::packaged().context("the packaged model")?;
+        return Ok((
+            Arc::new(model),
+            hoppy_description::PACKAGED_URDF.to_string(),
+        ));
+    }
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading URDF {path}"))?;
+    let params = hoppy_description::HoppyParams::packaged()?;
+    let model = HoppyModel::from_urdf_str(&text, params).with_context(|| format!("URDF {path}"))?;
+    Ok((Arc::new(model), text))
+}
+
+fn load_scenario(path: &str, hops: i64, duration: f64) -> Result<Scenario> {
+    let mut scenario = if path.is_empty() {
+        Scenario::default()
+    } else {
+        let text =
+            std::fs::read_to_string(path).with_context(|| format!("reading scenario {path}"))?;
+        serde_yaml::from_str(&text).with_context(|| format!("parsing scenario {path}"))?
+    };
+    // The node's own hops/duration parameters decide when it stops.
+    scenario.stop.hops = (hops > 0).then_some(hops as u32);
+    scenario.stop.duration = (duration > 0.0).then_some(duration);
+    scenario.validate().context("invalid scenario")?;
+    Ok(scenario)
+}
+
+fn stamp(ns: u64) -> Time {
+    Time::from_nanos(ns as i64)
+}
+
+/// One step's sample as it goes on the wire.
+struct Sample {
+    m: Measurement,
+    event: ContactEvent,
+    t_ns: u64,
+    hop_index: u32,
+    with_tf: bool,
+}
+
+fn publish_step(io: &Io, model: &HoppyModel, tf: &TfTree, sample: &Sample) -> Result<()> {
+    let Sample {
+        m,
+        event,
+        t_ns,
+        hop_index,
+        with_tf,
+    } = sample;
+    let (event, t_ns, hop_index, with_tf) = (*event, *t_ns, *hop_index, *with_tf);
+    let t = stamp(t_ns);
+    io.clock.publish(Clock { clock: t.clone() })?;
+    io.contact.publish(Contact {
+        header: Header::new(t.clone(), "toe_link"),
+        in_contact: m.in_contact,
+        normal_force: m.normal_force,
+        event: match event {
+            ContactEvent::None => Contact::EVENT_NONE,
+            ContactEvent::Touchdown => Contact::EVENT_TOUCHDOWN,
+            ContactEvent::Liftoff => Contact::EVENT_LIFTOFF,
+        },
+        hop_index,
+        source: Contact::SOURCE_SIMULATED,
+    })?;
+    io.joints.publish(JointState {
+        header: Header::new(t.clone(), ""),
+        name: model.joint_names().iter().map(|s| s.to_string()).collect(),
+        position: m.q.to_vec(),
+        velocity: m.dq.to_vec(),
+        effort: m.effort.to_vec(),
+    })?;
+    if let (true, Some(pub_tf)) = (with_tf, &io.tf) {
+        let kin = model.kinematics(&hoppy_description::Q::from(m.q));
+        let poses = kin.frame_poses();
+        let mut transforms = Vec::with_capacity(poses.len());
+        for i in 1..poses.len() {
+            let (parent, child) = (&poses[i - 1].1, &poses[i].1);
+            let rot = parent.rotation.transpose() * child.rotation;
+            let trans = parent.rotation.transpose() * (child.translation - parent.translation);
+            let qn = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rot));
+            transforms.push(TransformStamped {
+                header: Header::new(t.clone(), tf.names[i - 1].clone()),
+                child_frame_id: tf.names[i].clone(),
+                transform: Transform {
+                    translation: Vector3 {
+                        x: trans.x,
+                        y: trans.y,
+                        z: trans.z,
+                    },
+                    rotation: Quaternion {
+                        x: qn.i,
+                        y: qn.j,
+                        z: qn.k,
+                        w: qn.w,
+                    },
+                },
+            });
+        }
+        pub_tf.publish(TFMessage { transforms })?;
+    }
+    Ok(())
+}
+
+/// Waits for the command stamped `t_ns`. `None`: none arrived within the timeout.
+fn wait_lockstep(
+    io: &Io,
+    check: &mut MotorVoltageCheck,
+    counters: &mut Counters,
+    t_ns: u64,
+    timeout: Duration,
+    node: &Node,
+) -> Result<Option<[f64; 2]>> {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if node.shutdown_requested() {
+            return Ok(None);
+        }
+        let left = deadline.saturating_duration_since(Instant::now());
+        if left.is_zero() {
+            return Ok(None);
+        }
+        // Wake up now and then to notice a shutdown request.
+        let Some(mv) = io.commands.wait(left.min(Duration::from_millis(100)))? else {
+            continue;
+        };
+        let cmd_ns = mv.header.stamp.to_nanos();
+        match check.check(&mv, cmd_ns) {
+            Ok(v) => {
+                if cmd_ns == t_ns as i64 {
+                    return Ok(Some([v[0], v[1]]));
+                }
+                // A reply to an earlier step (e.g. one we resent): not this step's.
+                if cmd_ns < t_ns as i64 {
+                    counters.late += 1;
+                }
+            }
+            Err(reason) => {
+                counters.rejected += 1;
+                tracing::warn!(%reason, "rejected motor voltage command");
+            }
+        }
+    }
+}
+
+fn step_loop(
+    node: &Node,
+    io: &Io,
+    cfg: &Config,
+    stepper: &mut Stepper,
+    model: &HoppyModel,
+    tf: &TfTree,
+) -> Result<()> {
+    let vmax = model.motor(hoppy_description::Actuator::Hip).max_voltage;
+    let mut check = MotorVoltageCheck::new(&ACTUATED, vmax * 1.0001);
+    let mut counters = Counters::default();
+    let mut got_first_command = false;
+    let mut last_cmd: Option<(u64, [f64; 2])> = None;
+    let wall_start = Instant::now();
+    let mut last_diag = Instant::now();
+    let mut last_liftoff: Option<(f64, f64, f64)> = None;
+    loop {
+        if node.shutdown_requested() {
+            return Ok(());
+        }
+        let t_ns = stepper.t_ns();
+        if cfg.hops.is_some_and(|h| stepper.state().liftoffs >= h)
+            || cfg.duration_ns.is_some_and(|d| t_ns >= d)
+        {
+            publish_diagnostics(io, &counters, stepper, wall_start)?;
+            return Ok(());
+        }
+        let (m, event) = stepper.measurement();
+        let k = stepper.period_index();
+        let mut sample = Sample {
+            m,
+            event,
+            t_ns,
+            hop_index: stepper.sensed_hops(),
+            with_tf: k % cfg.tf_every == 0,
+        };
+        publish_step(io, model, tf, &sample)?;
+        // A resend repeats the sample, not its contact event or TF.
+        sample.event = ContactEvent::None;
+        sample.with_tf = false;
+
+        let volts = match cfg.stepping {
+            Stepping::Lockstep => {
+                let mut v = None;
+                let mut tries = 0u32;
+                while v.is_none() && !node.shutdown_requested() {
+                    v = wait_lockstep(
+                        io,
+                        &mut check,
+                        &mut counters,
+                        t_ns,
+                        cfg.lockstep_timeout,
+                        node,
+                    )?;
+                    if v.is_some() {
+                        break;
+                    }
+                    tries += 1;
+                    if got_first_command && tries >= 2 {
+                        break;
+                    }
+                    if !got_first_command && tries % 10 == 1 {
+                        tracing::info!("waiting for a controller on {}", io.commands.topic());
+                    }
+                    // The reply may have been lost, or the controller not matched yet: resend.
+                    publish_step(io, model, tf, &sample)?;
+                }
+                match v {
+                    Some(v) => {
+                        got_first_command = true;
+                        last_cmd = Some((t_ns, v));
+                        v
+                    }
+                    None => {
+                        counters.missed += 1;
+                        tracing::warn!(t_ns, "no command for this step: zero volts");
+                        [0.0; 2]
+                    }
+                }
+            }
+            Stepping::Realtime => {
+                let next_tick = wall_start + Duration::from_nanos((k + 1) * cfg.period_ns);
+                loop {
+                    let left = next_tick.saturating_duration_since(Instant::now());
+                    if left.is_zero() {
+                        break;
+                    }
+                    let Some(mv) = io.commands.wait(left)? else {
+                        break;
+                    };
+                    let cmd_ns = mv.header.stamp.to_nanos();
+                    match check.check(&mv, cmd_ns) {
+                        Ok(v) => {
+                            if (cmd_ns as u64) < t_ns {
+                                counters.late += 1;
+                            }
+                            last_cmd = Some((cmd_ns.max(0) as u64, [v[0], v[1]]));
+                        }
+                        Err(reason) => {
+                            counters.rejected += 1;
+                            tracing::warn!(%reason, "rejected motor voltage command");
+                        }
+                    }
+                }
+                if Instant::now() > next_tick + Duration::from_nanos(cfg.period_ns) {
+                    counters.overruns += 1;
+                }
+                match last_cmd {
+                    Some((stamp_ns, v))
+                        if t_ns.saturating_sub(stamp_ns) <= cfg.command_timeout_ns =>
+                    {
+                        v
+                    }
+                    _ => {
+                        if last_cmd.is_some() {
+                            counters.timeouts += 1;
+                        }
+                        [0.0; 2]
+                    }
+                }
+            }
+        };
+        let outcome = stepper.step(Command::Voltage(volts))?;
+        counters.steps += 1;
+        for ev in &outcome.events {
+            if let Event::Liftoff { t, .. } = ev {
+                tracing::debug!(t, "liftoff");
+            }
+        }
+        for hop in &outcome.completed_hops {
+            let s = stepper.state();
+            let e = s.energy().electrical;
+            let q1 = s.q()[0];
+            let summary = hop_summary(hop, last_liftoff, (s.t, q1, e), model.boom_radius());
+            io.hops.publish(summary)?;
+            last_liftoff = Some((hop.liftoff_s.unwrap_or(s.t), q1, e));
+        }
+        if last_diag.elapsed() >= Duration::from_secs(1) {
+            last_diag = Instant::now();
+            publish_diagnostics(io, &counters, stepper, wall_start)?;
+        }
+    }
+}
+
+fn hop_summary(
+    hop: &HopRecord,
+    previous: Option<(f64, f64, f64)>,
+    now: (f64, f64, f64),
+    boom_radius: f64,
+) -> HopSummary {
+    let ns = |s: f64| stamp((s * 1e9).round().max(0.0) as u64);
+    let lo = hop.liftoff_s.unwrap_or(hop.touchdown_s);
+    let (mean_speed, flight, energy) = match previous {
+        Some((t_prev, q1_prev, e_prev)) => (
+            (now.1 - q1_prev) * boom_radius / (now.0 - t_prev),
+            hop.touchdown_s - t_prev,
+            now.2 - e_prev,
+        ),
+        None => (f64::NAN, f64::NAN, f64::NAN),
+    };
+    HopSummary {
+        header: Header::new(ns(lo), ""),
+        hop_index: hop.hop,
+        touchdown_stamp: ns(hop.touchdown_s),
+        liftoff_stamp: ns(lo),
+        stance_duration: hop.stance_s.unwrap_or(f64::NAN),
+        flight_duration: flight,
+        apex_height: hop.apex_hip_height_m,
+        touchdown_speed: hop.touchdown_speed_mps,
+        liftoff_speed: hop.liftoff_speed_mps.unwrap_or(f64::NAN),
+        mean_speed,
+        peak_normal_force: hop.peak_grf_z_n,
+        electrical_energy: energy,
+    }
+}
+
+fn publish_diagnostics(
+    io: &Io,
+    c: &Counters,
+    stepper: &Stepper,
+    wall_start: Instant,
+) -> Result<()> {
+    let sim_t = stepper.state().t;
+    let wall = wall_start.elapsed().as_secs_f64();
+    let kv = |k: &str, v: String| KeyValue {
+        key: k.into(),
+        value: v,
+    };
+    let level = if c.missed + c.timeouts + c.rejected > 0 {
+        DiagnosticStatus::WARN
+    } else {
+        DiagnosticStatus::OK
+    };
+    io.diagnostics.publish(DiagnosticArray {
+        header: Header::new(stamp(stepper.t_ns()), ""),
+        status: vec![DiagnosticStatus {
+            level,
+            name: "hoppy_sim: stepping".into(),
+            message: format!("{} steps, {} hops", c.steps, stepper.state().liftoffs),
+            hardware_id: "simulator".into(),
+            values: vec![
+                kv("steps", c.steps.to_string()),
+                kv("hops", stepper.state().liftoffs.to_string()),
+                kv("sim_time_s", format!("{sim_t:.3}")),
+                kv("real_time_factor", format!("{:.2}", sim_t / wall.max(1e-9))),
+                kv("missed_commands", c.missed.to_string()),
+                kv("late_commands", c.late.to_string()),
+                kv("rejected_commands", c.rejected.to_string()),
+                kv("command_timeouts", c.timeouts.to_string()),
+                kv("overruns", c.overruns.to_string()),
+            ],
+        }],
+    })?;
+    Ok(())
+}
