@@ -1,0 +1,199 @@
+//! `hoppy_driver_node` as a process, over ROS 2 (RustDDS, loopback only, in a private network
+//! namespace) against the fake microcontroller on a pty: joint states, contact and
+//! diagnostics come out, `/motor_voltage` reaches the motors, `~/command estop` zeroes them,
+//! SIGTERM stops the node cleanly.
+
+#[allow(dead_code)]
+mod common;
+
+use common::rig::TempDir;
+use hoppy_driver_node::fake_mcu::FakeMcu;
+use hoppy_ros::env::RosEnv;
+use hoppy_ros::msgs::diagnostic_msgs::DiagnosticArray;
+use hoppy_ros::msgs::sensor_msgs::JointState;
+use hoppy_ros::msgs::std_msgs::{self, Header};
+use hoppy_ros::msgs::{Contact, MotorVoltage};
+use hoppy_ros::{qos, NodeBuilder};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// DDS must stay on loopback in a private namespace: re-run this test inside one.
+fn in_netns(test: &str) -> bool {
+    if std::env::var("HOPPY_IN_NETNS").as_deref() == Ok("1") {
+        return true;
+    }
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/netns");
+    let exe = std::env::current_exe().unwrap();
+    let status = Command::new(script)
+        .arg(exe)
+        .args([test, "--exact", "--nocapture", "--test-threads=1"])
+        .status()
+        .expect("scripts/netns (unshare) must work to run DDS tests");
+    assert!(
+        status.success(),
+        "{test} failed inside the network namespace"
+    );
+    false
+}
+
+#[test]
+fn node_over_ros_with_the_fake_mcu() {
+    if !in_netns("node_over_ros_with_the_fake_mcu") {
+        return;
+    }
+    let domain = (100 + std::process::id() % 100).to_string();
+    let dir = TempDir::new("ros");
+    let link = dir.0.join("mcu");
+    let mcu = FakeMcu::open(Some(&link)).unwrap();
+
+    let mut driver = Command::new(env!("CARGO_BIN_EXE_hoppy_driver_node"))
+        .args(["--ros-args", "-p"])
+        .arg(format!("port:={}", link.display()))
+        .args([
+            "-p",
+            "calibration:=at_startup",
+            "-p",
+            "auto_enable:=true",
+            "-p",
+            "diagnostics_period_s:=0.2",
+        ])
+        .env("ROS_DOMAIN_ID", &domain)
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+
+    let env = RosEnv::from_lookup(|k| match k {
+        "ROS_DOMAIN_ID" => Some(domain.clone()),
+        "ROS_AUTOMATIC_DISCOVERY_RANGE" => Some("LOCALHOST".into()),
+        _ => None,
+    })
+    .unwrap();
+    let mut node = NodeBuilder::new("driver_test")
+        .env(env)
+        .logging(false)
+        .handle_signals(false)
+        .build()
+        .unwrap();
+    let js = node
+        .subscription::<JointState>("/joint_states", qos::SENSOR_DATA)
+        .unwrap();
+    let contact = node
+        .subscription::<Contact>("/contact", qos::SENSOR_DATA)
+        .unwrap();
+    let diag = node
+        .subscription::<DiagnosticArray>("/diagnostics", qos::DEFAULT)
+        .unwrap();
+    let volts = node
+        .publisher::<MotorVoltage>("/motor_voltage", qos::SENSOR_STREAM)
+        .unwrap();
+    let cmd = node
+        .publisher::<std_msgs::String>("/hoppy_driver/command", qos::DEFAULT)
+        .unwrap();
+
+    let mut joint_msgs = 0u64;
+    let mut touchdowns = 0u64;
+    let mut last_js = None;
+    let mut streaming_enabled = false;
+    let mut take_all =
+        |joint_msgs: &mut u64, touchdowns: &mut u64, streaming_enabled: &mut bool| {
+            while let Ok(Some(m)) = js.take() {
+                *joint_msgs += 1;
+                last_js = Some(m);
+            }
+            while let Ok(Some(c)) = contact.take() {
+                if c.event == Contact::EVENT_TOUCHDOWN {
+                    *touchdowns += 1;
+                }
+            }
+            while let Ok(Some(d)) = diag.take() {
+                let v = &d.status[0].values;
+                let get = |k: &str| v.iter().find(|kv| kv.key == k).map(|kv| kv.value.clone());
+                if get("link").as_deref() == Some("Streaming")
+                    && get("enabled").as_deref() == Some("true")
+                {
+                    *streaming_enabled = true;
+                }
+            }
+        };
+
+    // Drive 3 V / -3 V at 500 Hz for up to 10 s, until the motors have it.
+    let start = Instant::now();
+    let mut outputs_ok_at = None;
+    while start.elapsed() < Duration::from_secs(15) {
+        let _ = volts.publish(MotorVoltage {
+            header: Header::default(),
+            name: vec!["hip_joint".into(), "knee_joint".into()],
+            volts: vec![3.0, -3.0],
+        });
+        take_all(&mut joint_msgs, &mut touchdowns, &mut streaming_enabled);
+        if outputs_ok_at.is_none() && mcu.stats().outputs == [3.0, -3.0] {
+            outputs_ok_at = Some(Instant::now());
+        }
+        if outputs_ok_at.is_some_and(|t| t.elapsed() > Duration::from_millis(1500)) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(
+        outputs_ok_at.is_some(),
+        "volts never reached the motors: {:?}",
+        mcu.stats()
+    );
+    assert!(joint_msgs > 500, "{joint_msgs} joint states");
+    let m = last_js.clone().unwrap();
+    assert_eq!(m.name, ["hip_joint", "knee_joint"]);
+    assert_eq!(
+        (m.position.len(), m.velocity.len(), m.effort.len()),
+        (2, 2, 2)
+    );
+    assert!(m.velocity[0] > 0.0 && m.velocity[1] < 0.0, "{m:?}");
+    assert!(
+        touchdowns >= 1,
+        "no touchdown in 1.5 s of a 0.6 s contact cycle"
+    );
+    assert!(
+        streaming_enabled,
+        "diagnostics never said Streaming + enabled"
+    );
+
+    // E-stop over the command topic: the motors go to zero and stay there.
+    let _ = cmd.publish(std_msgs::String {
+        data: "estop".into(),
+    });
+    let t = Instant::now();
+    let mut zero = false;
+    while t.elapsed() < Duration::from_secs(3) {
+        let _ = volts.publish(MotorVoltage {
+            header: Header::default(),
+            name: vec![],
+            volts: vec![3.0, -3.0],
+        });
+        if mcu.stats().outputs == [0.0, 0.0] {
+            zero = true;
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(zero, "e-stop did not zero the motors: {:?}", mcu.stats());
+    assert!(mcu.stats().firmware.estops >= 1);
+
+    // SIGTERM: clean exit.
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(driver.id() as i32),
+        nix::sys::signal::Signal::SIGTERM,
+    )
+    .unwrap();
+    let t = Instant::now();
+    let status = loop {
+        if let Some(s) = driver.try_wait().unwrap() {
+            break s;
+        }
+        if t.elapsed() > Duration::from_secs(10) {
+            let _ = driver.kill();
+            panic!("driver did not stop on SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status:?}");
+}
