@@ -26,8 +26,9 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 /// Builds the [`Resolver`] for running `file`:
-/// - source packages of this repository when `HOPPY_SOURCE_DIR` is set, or when `file` or a
-///   binary directory lies inside it, with share views in `<repository>/target/hoppy_launch`;
+/// - source packages of this repository when `HOPPY_SOURCE_DIR` is set, or when `file` (not
+///   an installed package's file) or a binary directory lies inside it, with share views in
+///   `<repository>/target/hoppy_launch`;
 /// - install prefixes from `AMENT_PREFIX_PATH`, then those around `file` and the binary
 ///   directories (`<prefix>/share/<pkg>/...`, `<prefix>/lib/<pkg>`);
 /// - `bin_dirs` searched first for executables.
@@ -36,11 +37,17 @@ pub fn resolver_for(
     env: &BTreeMap<String, String>,
     bin_dirs: Vec<PathBuf>,
 ) -> Resolver {
-    let root = env
-        .get("HOPPY_SOURCE_DIR")
-        .map(PathBuf::from)
-        .or_else(|| file.parent().and_then(packages::find_source_root))
-        .or_else(|| bin_dirs.iter().find_map(|d| packages::find_source_root(d)));
+    // A file of an installed package is run against the install, even if the install tree
+    // happens to lie inside a checkout of this repository.
+    let installed = packages::install_prefix_of(file).is_some();
+    let root = env.get("HOPPY_SOURCE_DIR").map(PathBuf::from).or_else(|| {
+        if installed {
+            return None;
+        }
+        file.parent()
+            .and_then(packages::find_source_root)
+            .or_else(|| bin_dirs.iter().find_map(|d| packages::find_source_root(d)))
+    });
     let mut prefixes: Vec<PathBuf> = env
         .get("AMENT_PREFIX_PATH")
         .map(|p| {

@@ -155,6 +155,20 @@ pub fn find_source_root(start: &Path) -> Option<PathBuf> {
     None
 }
 
+/// The install prefix of a file inside an installed package (`<prefix>/share/<pkg>/...` with
+/// a `package.xml` in `<prefix>/share/<pkg>`).
+pub fn install_prefix_of(file: &Path) -> Option<PathBuf> {
+    let mut dir = file.parent();
+    while let Some(d) = dir {
+        let parent = d.parent()?;
+        if parent.file_name().is_some_and(|n| n == "share") && d.join("package.xml").is_file() {
+            return parent.parent().map(Path::to_path_buf);
+        }
+        dir = Some(parent);
+    }
+    None
+}
+
 /// Prefixes implied by a file inside an install tree: for `<prefix>/share/<pkg>/...` or
 /// `<prefix>/lib/<pkg>/...` that is `<prefix>`, plus its siblings (colcon's default isolated
 /// layout `install/<pkg>/`).
@@ -301,6 +315,10 @@ impl Resolver {
         match package {
             Some(pkg) => {
                 if !self.has_package(pkg) {
+                    if !must_exist {
+                        let guess = self.bin_dirs.first().map(|d| d.join(exec));
+                        return Ok((guess.unwrap_or_else(|| PathBuf::from(exec)), false));
+                    }
                     return Err(self.not_found(pkg, at, Vec::new()));
                 }
                 candidates.extend(self.bin_dirs.iter().map(|d| d.join(exec)));
@@ -459,9 +477,17 @@ mod tests {
                 .1
         );
         assert!(matches!(
-            r.executable(Some("pkg_b"), "tool", None, &here(), false),
+            r.executable(Some("pkg_b"), "tool", None, &here(), true),
             Err(LaunchError::PackageNotFound { .. })
         ));
+        // A dry run shows what it would start even if the package is not installed.
+        assert!(
+            !r.executable(Some("pkg_b"), "tool", None, &here(), false)
+                .unwrap()
+                .1
+        );
+        assert_eq!(install_prefix_of(&launch), Some(prefix.clone()));
+        assert_eq!(install_prefix_of(&tmp.join("elsewhere/x.xml")), None);
         let _ = std::fs::remove_dir_all(&tmp);
     }
 }
