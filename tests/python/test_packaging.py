@@ -397,6 +397,7 @@ def colcon_install():
     # colcon gives each package `--target-dir build/<pkg>`: point them all at one cargo target
     # directory, so dependencies are compiled once (and reused from `cargo build --release`).
     (ws / "build").mkdir()
+    (ws / "build" / "COLCON_IGNORE").touch()  # do not crawl into the cargo target directory
     cargo_target.mkdir(parents=True, exist_ok=True)
     for name in selected:
         (ws / "build" / name).symlink_to(cargo_target, target_is_directory=True)
