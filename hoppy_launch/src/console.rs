@@ -23,16 +23,21 @@ pub trait Console: Send + Sync {
 pub struct Terminal;
 
 impl Console for Terminal {
+    /// One `write` per line (atomic on pipes up to 4 KiB), so that lines written to stdout and
+    /// stderr by different threads never interleave when both go to the same pipe or file.
     fn line(&self, stream: Stream, line: &str) {
+        let mut buf = String::with_capacity(line.len() + 1);
+        buf.push_str(line);
+        buf.push('\n');
         match stream {
             Stream::Stdout => {
                 let mut out = std::io::stdout().lock();
-                let _ = writeln!(out, "{line}");
+                let _ = out.write_all(buf.as_bytes());
                 let _ = out.flush();
             }
             Stream::Stderr => {
                 let mut err = std::io::stderr().lock();
-                let _ = writeln!(err, "{line}");
+                let _ = err.write_all(buf.as_bytes());
             }
         }
     }

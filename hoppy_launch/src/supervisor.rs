@@ -514,7 +514,7 @@ pub fn run(plan: &Plan, opts: &RunOptions) -> Result<RunReport> {
     }
 
     // Let the readers print what the processes wrote last.
-    let deadline = Instant::now() + Duration::from_secs(2);
+    let deadline = Instant::now() + Duration::from_secs(5);
     for _ in 0..readers {
         let left = deadline.saturating_duration_since(Instant::now());
         if done_rx.recv_timeout(left).is_err() {

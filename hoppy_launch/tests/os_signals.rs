@@ -23,8 +23,10 @@ fn mini_launch() -> PathBuf {
 
 struct Launcher {
     child: Child,
-    lines: mpsc::Receiver<String>,
+    lines: mpsc::Receiver<Option<String>>,
     seen: Vec<String>,
+    /// Pipes that reached their end.
+    closed: usize,
 }
 
 impl Launcher {
@@ -47,14 +49,16 @@ impl Launcher {
             let tx = tx.clone();
             std::thread::spawn(move || {
                 for line in BufReader::new(pipe).lines().map_while(Result::ok) {
-                    let _ = tx.send(line);
+                    let _ = tx.send(Some(line));
                 }
+                let _ = tx.send(None); // end of this pipe
             });
         }
         Launcher {
             child,
             lines: rx,
             seen: Vec::new(),
+            closed: 0,
         }
     }
 
@@ -67,7 +71,8 @@ impl Launcher {
         loop {
             let left = Duration::from_secs(10).saturating_sub(t0.elapsed());
             match self.lines.recv_timeout(left) {
-                Ok(l) => {
+                Ok(None) => self.closed += 1,
+                Ok(Some(l)) => {
                     self.seen.push(l.clone());
                     if pred(&l) {
                         return l;
@@ -85,8 +90,13 @@ impl Launcher {
     /// Exit code, and all output.
     fn finish(mut self) -> (Option<i32>, Vec<String>) {
         let status = self.child.wait().unwrap();
-        while let Ok(l) = self.lines.recv_timeout(Duration::from_millis(500)) {
-            self.seen.push(l);
+        // Until both pipes reached their end: every line the launcher wrote.
+        while self.closed < 2 {
+            match self.lines.recv_timeout(Duration::from_secs(10)) {
+                Ok(Some(l)) => self.seen.push(l),
+                Ok(None) => self.closed += 1,
+                Err(_) => break,
+            }
         }
         (status.code(), self.seen)
     }

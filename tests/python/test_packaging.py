@@ -262,7 +262,8 @@ class Launch:
         )
         self.lines = []
         self.cond = threading.Condition()
-        threading.Thread(target=self._read, daemon=True).start()
+        self.reader = threading.Thread(target=self._read, daemon=True)
+        self.reader.start()
 
     def _read(self):
         for line in self.proc.stdout:
@@ -277,8 +278,9 @@ class Launch:
 
     def finish(self, timeout=30):
         rc = self.proc.wait(timeout)
-        time.sleep(0.2)
-        return rc, list(self.lines)
+        self.reader.join(10)  # until EOF: every line the launcher wrote
+        with self.cond:
+            return rc, list(self.lines)
 
 
 def env_with(fake_bins, **extra):
@@ -402,6 +404,7 @@ def colcon_install():
     for name in selected:
         (ws / "build" / name).symlink_to(cargo_target, target_is_directory=True)
     env.pop("AMENT_PREFIX_PATH", None)
+    env["CARGO_NET_OFFLINE"] = "true"  # everything is in Cargo.lock and the local registry
     cmd = [colcon, "build", "--packages-ignore", "hoppy_msgs", "--packages-select", *selected,
            "--event-handlers", "console_direct-", "--cargo-args", "--release"]
     t0 = time.monotonic()
