@@ -2,6 +2,8 @@
 //! codes.
 
 mod output;
+mod record;
+mod run;
 mod sim;
 
 use clap::{Parser, Subcommand};
@@ -16,8 +18,12 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// The main job: simulator and controller as ROS 2 nodes over DDS, hopping in closed loop.
+    Run(run::RunArgs),
     /// Headless simulation (no ROS): prints the per-hop table.
     Sim(sim::SimArgs),
+    /// Record HOPPY topics into a rosbag2 bag (MCAP storage).
+    Record(record::RecordArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -30,7 +36,9 @@ fn main() -> std::process::ExitCode {
         .init();
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Run(args) => run::run(args),
         Command::Sim(args) => sim::run(args),
+        Command::Record(args) => record::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

@@ -33,49 +33,58 @@ pub struct Summary {
     pub mean_apex_hip_height_m: f64,
     /// Electrical energy drawn per completed hop (J).
     pub electrical_energy_per_hop_j: f64,
-    /// Actuator mechanical work per completed hop (J).
-    pub actuator_work_per_hop_j: f64,
-    /// Final mechanical energy (J).
-    pub final_mechanical_energy_j: f64,
     /// Wall-clock time (s).
     pub wall_time_s: f64,
     /// Simulated time over wall time.
     pub real_time_factor: f64,
 }
 
+fn mean(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, c) = v.fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
+    if c == 0 {
+        f64::NAN
+    } else {
+        s / c as f64
+    }
+}
+
 impl Summary {
-    /// Summarises a run.
+    /// Summarises a hop table.
+    pub fn from_table(
+        hops: &[HopRecord],
+        sim_time_s: f64,
+        mean_speed_mps: f64,
+        electrical_energy_per_hop_j: f64,
+        wall_time_s: f64,
+    ) -> Self {
+        Self {
+            hops_completed: hops.iter().filter(|h| h.liftoff_s.is_some()).count(),
+            sim_time_s,
+            mean_speed_mps,
+            mean_stance_s: mean(hops.iter().filter_map(|h| h.stance_s)),
+            mean_apex_hip_height_m: mean(hops.iter().skip(1).map(|h| h.apex_hip_height_m)),
+            electrical_energy_per_hop_j,
+            wall_time_s,
+            real_time_factor: sim_time_s / wall_time_s.max(1e-9),
+        }
+    }
+
+    /// Summarises a headless run from its final state.
     pub fn from_run(
         hops: &[HopRecord],
         final_state: &SimState,
         boom_radius: f64,
-        final_energy: f64,
         wall_time_s: f64,
     ) -> Self {
-        let done: Vec<&HopRecord> = hops.iter().filter(|h| h.liftoff_s.is_some()).collect();
-        let n = done.len().max(1) as f64;
-        let mean = |v: &mut dyn Iterator<Item = f64>| {
-            let (s, c) = v.fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
-            if c == 0 {
-                f64::NAN
-            } else {
-                s / c as f64
-            }
-        };
-        let e = final_state.energy();
+        let done = hops.iter().filter(|h| h.liftoff_s.is_some()).count().max(1) as f64;
         let t = final_state.t.max(f64::MIN_POSITIVE);
-        Self {
-            hops_completed: done.len(),
-            sim_time_s: final_state.t,
-            mean_speed_mps: final_state.q()[0] * boom_radius / t,
-            mean_stance_s: mean(&mut done.iter().filter_map(|h| h.stance_s)),
-            mean_apex_hip_height_m: mean(&mut hops.iter().skip(1).map(|h| h.apex_hip_height_m)),
-            electrical_energy_per_hop_j: e.electrical / n,
-            actuator_work_per_hop_j: e.actuator_work / n,
-            final_mechanical_energy_j: final_energy,
+        Self::from_table(
+            hops,
+            final_state.t,
+            final_state.q()[0] * boom_radius / t,
+            final_state.energy().electrical / done,
             wall_time_s,
-            real_time_factor: final_state.t / wall_time_s.max(1e-9),
-        }
+        )
     }
 }
 
@@ -156,8 +165,8 @@ pub fn write_hops(
             )?;
             writeln!(
                 out,
-                "energy per hop      {:8.3} J electrical, {:.3} J actuator work",
-                s.electrical_energy_per_hop_j, s.actuator_work_per_hop_j
+                "energy per hop      {:8.3} J electrical",
+                s.electrical_energy_per_hop_j
             )?;
         }
     }

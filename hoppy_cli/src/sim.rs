@@ -370,13 +370,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         }
         t.out.flush().context("writing the trajectory file")?;
     }
-    let summary = Summary::from_run(
-        &hops,
-        &final_state,
-        model.boom_radius(),
-        engine.mechanical_energy(&final_state),
-        elapsed,
-    );
+    let summary = Summary::from_run(&hops, &final_state, model.boom_radius(), elapsed);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     output::write_hops(&mut out, args.format, &hops, &summary)?;

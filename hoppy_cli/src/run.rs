@@ -1,0 +1,366 @@
+//! `hoppy run`: the main job. Starts the simulator and the controller as separate ROS 2 nodes
+//! talking over DDS, hops for a number of hops or seconds at a commanded speed, records a bag,
+//! and prints the per-hop table (from `/hop_summary`) and a summary.
+
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use hoppy_ros::msgs::sensor_msgs::JointState;
+use hoppy_ros::msgs::HopSummary;
+use hoppy_ros::{qos, NodeBuilder};
+use hoppy_sim_node::{FidelityMode, HopRecord};
+
+use crate::output::{self, Format, Summary};
+use crate::record::{writer_options, Recorder};
+
+/// Arguments of `hoppy run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Number of hops (default 20 unless --duration is given).
+    #[arg(long, conflicts_with = "duration")]
+    pub hops: Option<u32>,
+    /// Simulated seconds to run instead of a number of hops.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Commanded forward speed (m/s).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Output format.
+    #[arg(long, value_enum, default_value = "table")]
+    pub format: Format,
+    /// Record a rosbag2 bag of every topic into this directory.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Simulator fidelity mode: reference or physical.
+    #[arg(long, default_value = "reference")]
+    pub mode: FidelityMode,
+    /// Stepping: lockstep (deterministic, as fast as possible) or realtime (wall clock, 1 kHz).
+    #[arg(long, default_value = "lockstep", value_parser = ["lockstep", "realtime"])]
+    pub stepping: String,
+    /// Give up if the run takes longer than this on the wall clock (s).
+    #[arg(long, default_value_t = 600.0)]
+    pub timeout: f64,
+    /// Pass the nodes' own log output through (otherwise it goes to a log file).
+    #[arg(long)]
+    pub verbose: bool,
+    /// Extra `--ros-args` parameters for the controller, `name:=value` (repeatable).
+    #[arg(long = "controller-param", value_name = "NAME:=VALUE")]
+    pub controller_params: Vec<String>,
+    /// Extra `--ros-args` parameters for the simulator, `name:=value` (repeatable).
+    #[arg(long = "sim-param", value_name = "NAME:=VALUE")]
+    pub sim_params: Vec<String>,
+}
+
+/// Where the node executables are: `HOPPY_BIN_DIR`, or next to this binary.
+pub fn bin_dir() -> Result<PathBuf> {
+    if let Some(d) = std::env::var_os("HOPPY_BIN_DIR") {
+        return Ok(PathBuf::from(d));
+    }
+    let exe = std::env::current_exe().context("locating the hoppy binary")?;
+    Ok(exe
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from(".")))
+}
+
+fn executable(name: &str) -> Result<PathBuf> {
+    let p = bin_dir()?.join(name);
+    if !p.is_file() {
+        bail!(
+            "{} not found: build it with `cargo build --release --bins` (or set HOPPY_BIN_DIR)",
+            p.display()
+        );
+    }
+    Ok(p)
+}
+
+/// A child node whose output is prefixed or logged.
+struct NodeProcess {
+    name: &'static str,
+    child: Child,
+    log: PathBuf,
+}
+
+fn spawn_node(
+    name: &'static str,
+    exe: &Path,
+    params: &[String],
+    log_dir: &Path,
+    verbose: bool,
+) -> Result<NodeProcess> {
+    let log = log_dir.join(format!("{name}.log"));
+    let mut cmd = Command::new(exe);
+    cmd.arg("--ros-args");
+    for p in params {
+        cmd.arg("-p").arg(p);
+    }
+    if !verbose {
+        cmd.args(["--log-level", "warn"]);
+    }
+    cmd.stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    let mut child = cmd
+        .spawn()
+        .with_context(|| format!("starting {}", exe.display()))?;
+    // Forward the output: to our stderr with a prefix when verbose, to the log file always.
+    let file =
+        std::fs::File::create(&log).with_context(|| format!("creating {}", log.display()))?;
+    for stream in [
+        child
+            .stdout
+            .take()
+            .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
+        child
+            .stderr
+            .take()
+            .map(|s| Box::new(s) as Box<dyn std::io::Read + Send>),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        let mut file = file.try_clone().context("log file")?;
+        std::thread::spawn(move || {
+            use std::io::Write;
+            for line in BufReader::new(stream).lines().map_while(Result::ok) {
+                let _ = writeln!(file, "{line}");
+                if verbose {
+                    eprintln!("[{name}] {line}");
+                }
+            }
+        });
+    }
+    Ok(NodeProcess { name, child, log })
+}
+
+fn interrupt(p: &mut NodeProcess) {
+    let pid = nix::unistd::Pid::from_raw(p.child.id() as i32);
+    let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGINT);
+}
+
+fn stop(p: &mut NodeProcess, grace: Duration) -> Option<std::process::ExitStatus> {
+    if let Ok(Some(s)) = p.child.try_wait() {
+        return Some(s);
+    }
+    interrupt(p);
+    let deadline = Instant::now() + grace;
+    while Instant::now() < deadline {
+        if let Ok(Some(s)) = p.child.try_wait() {
+            return Some(s);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = p.child.kill();
+    p.child.wait().ok()
+}
+
+fn tail(path: &Path, lines: usize) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let all: Vec<&str> = text.lines().collect();
+    all[all.len().saturating_sub(lines)..].join("\n")
+}
+
+fn to_record(h: &HopSummary) -> HopRecord {
+    let opt = |v: f64| v.is_finite().then_some(v);
+    HopRecord {
+        hop: h.hop_index,
+        touchdown_s: h.touchdown_stamp.to_secs_f64(),
+        liftoff_s: Some(h.liftoff_stamp.to_secs_f64()),
+        stance_s: opt(h.stance_duration),
+        apex_hip_height_m: h.apex_height,
+        liftoff_speed_mps: opt(h.liftoff_speed),
+        touchdown_speed_mps: h.touchdown_speed,
+        peak_grf_z_n: h.peak_normal_force,
+    }
+}
+
+/// `hoppy run`.
+pub fn run(args: RunArgs) -> Result<()> {
+    if !(args.speed.is_finite() && args.speed.abs() <= 3.0) {
+        bail!("--speed must be within +-3 m/s, got {}", args.speed);
+    }
+    if let Some(d) = args.duration {
+        if !(d.is_finite() && d > 0.0) {
+            bail!("--duration must be positive, got {d}");
+        }
+    }
+    let hops = if args.duration.is_some() {
+        None
+    } else {
+        Some(args.hops.unwrap_or(20))
+    };
+    if hops == Some(0) {
+        bail!("--hops must be at least 1");
+    }
+    // Our nodes stay on this machine unless the user asked otherwise.
+    if std::env::var_os("ROS_AUTOMATIC_DISCOVERY_RANGE").is_none()
+        && std::env::var_os("ROS_LOCALHOST_ONLY").is_none()
+    {
+        std::env::set_var("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
+    }
+    let sim_exe = executable("hoppy_sim_node")?;
+    let ctrl_exe = executable("hoppy_controller_node")?;
+    let log_dir = std::env::temp_dir().join(format!("hoppy_run_{}", std::process::id()));
+    std::fs::create_dir_all(&log_dir).context("creating the log directory")?;
+
+    // Our own node: hop summaries for the table, joint states for the distance, and the bag.
+    let monitor_args = vec![
+        "hoppy_run".to_string(),
+        "--ros-args".into(),
+        "-p".into(),
+        "use_sim_time:=true".into(),
+    ];
+    let mut monitor = NodeBuilder::from_args(monitor_args.clone(), "hoppy_run_monitor")?
+        .build()
+        .context("starting the monitor node")?;
+    let summaries = monitor.subscription::<HopSummary>("/hop_summary", qos::DEFAULT)?;
+    let joints = monitor.subscription::<JointState>("/joint_states", qos::SENSOR_DATA)?;
+    let recorder = match &args.record {
+        Some(dir) => {
+            let node = NodeBuilder::from_args(monitor_args, "hoppy_run_recorder")?
+                .build()
+                .context("starting the recorder node")?;
+            Some(Recorder::start(
+                node,
+                dir.clone(),
+                &[],
+                writer_options("zstd", None, None)?,
+            )?)
+        }
+        None => None,
+    };
+
+    let mode = match args.mode {
+        FidelityMode::Reference => "reference",
+        FidelityMode::Physical => "physical",
+    };
+    let mut sim_params = vec![
+        format!("mode:={mode}"),
+        format!("stepping:={}", args.stepping),
+        format!("hops:={}", hops.unwrap_or(0)),
+        format!("duration:={}", args.duration.unwrap_or(0.0)),
+    ];
+    sim_params.extend(args.sim_params.iter().cloned());
+    let mut ctrl_params = vec![format!("speed:={}", args.speed)];
+    ctrl_params.extend(args.controller_params.iter().cloned());
+
+    // Controller first, so the simulator's first step finds it.
+    let mut ctrl = spawn_node(
+        "controller",
+        &ctrl_exe,
+        &ctrl_params,
+        &log_dir,
+        args.verbose,
+    )?;
+    let mut sim = spawn_node("sim", &sim_exe, &sim_params, &log_dir, args.verbose)?;
+    let shutdown = monitor.shutdown();
+    let wall = Instant::now();
+    let mut table: Vec<HopRecord> = Vec::new();
+    let mut first_q1: Option<(f64, f64)> = None;
+    let mut last_q1: Option<(f64, f64)> = None;
+    let mut failure: Option<String> = None;
+    let mut energy = 0.0;
+    loop {
+        while let Some(h) = summaries.take()? {
+            if h.electrical_energy.is_finite() {
+                energy += h.electrical_energy;
+            }
+            table.push(to_record(&h));
+        }
+        while let Some(js) = joints.take()? {
+            if let Some(q1) = js.position.first() {
+                let t = js.header.stamp.to_secs_f64();
+                first_q1.get_or_insert((t, *q1));
+                last_q1 = Some((t, *q1));
+            }
+        }
+        if let Ok(Some(status)) = sim.child.try_wait() {
+            if !status.success() {
+                failure = Some(format!(
+                    "the simulator exited with {status}; its log ({}):\n{}",
+                    sim.log.display(),
+                    tail(&sim.log, 20)
+                ));
+            }
+            break;
+        }
+        if let Ok(Some(status)) = ctrl.child.try_wait() {
+            failure = Some(format!(
+                "the controller exited early with {status}; its log ({}):\n{}",
+                ctrl.log.display(),
+                tail(&ctrl.log, 20)
+            ));
+            break;
+        }
+        if shutdown.is_requested() {
+            failure = Some("interrupted".into());
+            break;
+        }
+        if wall.elapsed().as_secs_f64() > args.timeout {
+            failure = Some(format!(
+                "no result after {} s (see {} and {})",
+                args.timeout,
+                sim.log.display(),
+                ctrl.log.display()
+            ));
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // Late summaries still in flight.
+    let settle = Instant::now();
+    while settle.elapsed() < Duration::from_millis(300) {
+        while let Some(h) = summaries.take()? {
+            if h.electrical_energy.is_finite() {
+                energy += h.electrical_energy;
+            }
+            table.push(to_record(&h));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let _ = stop(&mut sim, Duration::from_secs(3));
+    let ctrl_status = stop(&mut ctrl, Duration::from_secs(3));
+    let recorded = match recorder {
+        Some(r) => {
+            let dir = r.dir.clone();
+            Some((dir, r.finish()?))
+        }
+        None => None,
+    };
+    let wall_s = wall.elapsed().as_secs_f64();
+    if let Some(f) = failure {
+        bail!("{f}");
+    }
+    if let Some(s) = ctrl_status {
+        if !s.success() && s.code().is_some() {
+            tracing::warn!(name = ctrl.name, %s, "controller exit status");
+        }
+    }
+    table.sort_by_key(|h| h.hop);
+    table.dedup_by_key(|h| h.hop);
+    let (sim_time, mean_speed) = match (first_q1, last_q1) {
+        (Some((t0, a)), Some((t1, b))) if t1 > t0 => (t1, (b - a) * boom_radius()? / (t1 - t0)),
+        _ => (0.0, f64::NAN),
+    };
+    let n = table.len().max(1) as f64;
+    let summary = Summary::from_table(&table, sim_time, mean_speed, energy / n, wall_s);
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    output::write_hops(&mut out, args.format, &table, &summary)?;
+    if let Some((dir, count)) = recorded {
+        eprintln!(
+            "hoppy run: recorded {count} messages into {}",
+            dir.display()
+        );
+    }
+    let _ = std::fs::remove_dir_all(&log_dir);
+    Ok(())
+}
+
+fn boom_radius() -> Result<f64> {
+    Ok(hoppy_description::HoppyModel::packaged()?.boom_radius())
+}
