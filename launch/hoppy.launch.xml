@@ -39,13 +39,16 @@
   <arg name="port" default="/dev/ttyACM0" description="hardware: serial port of the microcontroller"/>
   <arg name="fake_mcu" default="false" description="hardware: start a simulated microcontroller (hoppy fake-mcu) on a pseudo-terminal linked at `port`"/>
 
-  <set_parameters_from_file filename="$(var params_file)" unless="$(equals '$(var params_file)' '')"/>
+  <!-- "Is it empty?" is written $(equals x$(var ...) x): in ROS 2 launch an empty quoted
+       argument of $(equals) compares as the text "[]", so comparing with an empty quoted
+       string is never true. -->
+  <set_parameters_from_file filename="$(var params_file)" unless="$(equals x$(var params_file) x)"/>
 
   <!-- The recorder first, so that it is subscribed when the nodes start publishing. -->
   <executable cmd="$(exec-in-pkg hoppy hoppy_cli) record -a" name="hoppy_record" output="screen" on_exit="shutdown"
-              if="$(and $(var record) $(equals '$(var bag)' ''))"/>
+              if="$(and $(var record) $(equals x$(var bag) x))"/>
   <executable cmd="$(exec-in-pkg hoppy hoppy_cli) record -o $(var bag) -a" name="hoppy_record" output="screen" on_exit="shutdown"
-              if="$(and $(var record) $(not-equals '$(var bag)' ''))"/>
+              if="$(and $(var record) $(not-equals x$(var bag) x))"/>
 
   <node pkg="hoppy_sim_node" exec="hoppy_sim_node" name="hoppy_sim" output="screen" on_exit="shutdown"
         if="$(equals $(var source) sim)">

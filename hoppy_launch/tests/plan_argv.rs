@@ -56,7 +56,7 @@ fn node_command_line_is_what_launch_ros_builds() {
         [
             "/hoppy/sim_ns/sim:\n  ros__parameters:\n    speed: 1.25\n",
             "/hoppy/sim_ns/sim:\n  ros__parameters:\n    rate: 1000\n",
-            "/hoppy/sim_ns/sim:\n  ros__parameters:\n    gains:\n      kd: 5.0\n      kp: 150\n",
+            "/hoppy/sim_ns/sim:\n  ros__parameters:\n    gains.kd: 5.0\n    gains.kp: 150\n",
             "/**:\n  ros__parameters:\n    mode: 'physical'\n",
         ]
     );
@@ -207,6 +207,24 @@ fn conditions_and_substitution_errors() {
     )
     .unwrap();
     assert_eq!(plan(&f, &options(&dir, &[])).unwrap().processes.len(), 3);
+    // As in ROS 2 launch (Jazzy): an empty quoted argument of $(equals) is the text "[]".
+    let q = dir.join("quirk.launch.xml");
+    std::fs::write(
+        &q,
+        "<launch><arg name=\"e\" default=\"\"/>\
+         <executable cmd=\"fake_node a\" if=\"$(equals '' '')\"/>\
+         <executable cmd=\"fake_node b\" if=\"$(equals $(var e) '')\"/>\
+         <executable cmd=\"fake_node c\" if=\"$(equals x$(var e) x)\"/>\
+         <executable cmd=\"fake_node d\" if=\"$(equals $(var e) '[]')\"/></launch>",
+    )
+    .unwrap();
+    let names: Vec<String> = plan(&q, &options(&dir, &[]))
+        .unwrap()
+        .processes
+        .iter()
+        .map(|p| p.argv[1].clone())
+        .collect();
+    assert_eq!(names, s(&["a", "c"]));
     assert_eq!(
         plan(&f, &options(&dir, &[("on", "0")]))
             .unwrap()

@@ -65,8 +65,15 @@ impl Evaluator<'_> {
             .opts
             .params_dir
             .join(format!("launch_params_{}.yaml", self.params_counter));
+        // launch_ros flattens nested names (`gains: {kp: 1}` -> `gains.kp: 1`) and yaml.dump
+        // sorts the keys.
+        let mut flat = Vec::new();
+        flatten(entries, "", &mut flat);
+        flat.sort_by(|a, b| a.0.cmp(&b.0));
         let mut s = format!("{}:\n  ros__parameters:\n", yaml_key(key));
-        write_tree(&mut s, entries, 4);
+        for (k, v) in flat {
+            s.push_str(&format!("    {}: {}\n", yaml_key(&k), v.to_yaml()));
+        }
         self.plan.files.push(GeneratedFile {
             path: path.clone(),
             contents: s,
@@ -438,15 +445,16 @@ enum ParamTree {
     Map(Vec<(String, ParamTree)>),
 }
 
-fn write_tree(s: &mut String, entries: &[(String, ParamTree)], indent: usize) {
+fn flatten(entries: &[(String, ParamTree)], prefix: &str, out: &mut Vec<(String, ParamValue)>) {
     for (k, v) in entries {
-        let pad = " ".repeat(indent);
+        let name = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
         match v {
-            ParamTree::Value(v) => s.push_str(&format!("{pad}{}: {}\n", yaml_key(k), v.to_yaml())),
-            ParamTree::Map(children) => {
-                s.push_str(&format!("{pad}{}:\n", yaml_key(k)));
-                write_tree(s, children, indent + 2);
-            }
+            ParamTree::Value(v) => out.push((name, v.clone())),
+            ParamTree::Map(children) => flatten(children, &name, out),
         }
     }
 }

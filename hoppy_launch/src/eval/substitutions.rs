@@ -4,7 +4,7 @@ use std::path::Path;
 
 use super::Evaluator;
 use crate::error::{LaunchError, Location, Result};
-use crate::subst::Substitution;
+use crate::subst::{Substitution, Template};
 use crate::value::{ParamType, ParamValue};
 
 impl Evaluator<'_> {
@@ -141,8 +141,18 @@ impl Evaluator<'_> {
             }
             "equals" | "not-equals" => {
                 arity(n == 2, "2 arguments")?;
-                let a = self.eval(&s.args[0], at)?;
-                let b = self.eval(&s.args[1], at)?;
+                // ROS 2 launch (Jazzy) quirk, kept for identical results: an empty quoted
+                // argument ('') reaches EqualsSubstitution as an empty list, which it turns
+                // into the text "[]".
+                let mut side = |t: &Template| -> Result<String> {
+                    if t.is_empty() {
+                        Ok("[]".to_string())
+                    } else {
+                        self.eval(t, at)
+                    }
+                };
+                let a = side(&s.args[0])?;
+                let b = side(&s.args[1])?;
                 let eq = equals(&a, &b);
                 Ok(bool_str(if s.name == "equals" { eq } else { !eq }))
             }
