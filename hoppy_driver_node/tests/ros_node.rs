@@ -17,6 +17,18 @@ use hoppy_ros::{qos, NodeBuilder};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// Kills the driver if the test fails before stopping it.
+struct KillOnDrop(std::process::Child);
+
+impl Drop for KillOnDrop {
+    fn drop(&mut self) {
+        if let Ok(None) = self.0.try_wait() {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
 /// DDS must stay on loopback in a private namespace: re-run this test inside one.
 fn in_netns(test: &str) -> bool {
     if std::env::var("HOPPY_IN_NETNS").as_deref() == Ok("1") {
@@ -46,7 +58,7 @@ fn node_over_ros_with_the_fake_mcu() {
     let link = dir.0.join("mcu");
     let mcu = FakeMcu::open(Some(&link)).unwrap();
 
-    let mut driver = Command::new(env!("CARGO_BIN_EXE_hoppy_driver_node"))
+    let driver = Command::new(env!("CARGO_BIN_EXE_hoppy_driver_node"))
         .args(["--ros-args", "-p"])
         .arg(format!("port:={}", link.display()))
         .args([
@@ -62,6 +74,7 @@ fn node_over_ros_with_the_fake_mcu() {
         .stdout(Stdio::null())
         .spawn()
         .unwrap();
+    let mut driver = KillOnDrop(driver);
 
     let env = RosEnv::from_lookup(|k| match k {
         "ROS_DOMAIN_ID" => Some(domain.clone()),
@@ -94,6 +107,7 @@ fn node_over_ros_with_the_fake_mcu() {
     let mut joint_msgs = 0u64;
     let mut touchdowns = 0u64;
     let mut last_js = None;
+    let mut peak_velocity = [0.0f64, 0.0f64];
     let mut streaming_enabled = false;
     let mut take_all =
         |joint_msgs: &mut u64, touchdowns: &mut u64, streaming_enabled: &mut bool| {
@@ -147,7 +161,11 @@ fn node_over_ros_with_the_fake_mcu() {
         (m.position.len(), m.velocity.len(), m.effort.len()),
         (2, 2, 2)
     );
-    assert!(m.velocity[0] > 0.0 && m.velocity[1] < 0.0, "{m:?}");
+    drop(take_all);
+    // +3 V drove the hip up, -3 V the knee down...
+    assert!(peak_velocity[0] > 0.5 && peak_velocity[1] < -0.5, "{peak_velocity:?}");
+    // ...until the soft limits (hip 2.4, knee -2.6 rad) stopped them.
+    assert!(m.position[0] < 2.45 && m.position[1] > -2.65, "{m:?}");
     assert!(
         touchdowns >= 1,
         "no touchdown in 1.5 s of a 0.6 s contact cycle"
@@ -180,17 +198,17 @@ fn node_over_ros_with_the_fake_mcu() {
 
     // SIGTERM: clean exit.
     nix::sys::signal::kill(
-        nix::unistd::Pid::from_raw(driver.id() as i32),
+        nix::unistd::Pid::from_raw(driver.0.id() as i32),
         nix::sys::signal::Signal::SIGTERM,
     )
     .unwrap();
     let t = Instant::now();
     let status = loop {
-        if let Some(s) = driver.try_wait().unwrap() {
+        if let Some(s) = driver.0.try_wait().unwrap() {
             break s;
         }
         if t.elapsed() > Duration::from_secs(10) {
-            let _ = driver.kill();
+            let _ = driver.0.kill();
             panic!("driver did not stop on SIGTERM");
         }
         std::thread::sleep(Duration::from_millis(20));
