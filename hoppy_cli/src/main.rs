@@ -1,6 +1,7 @@
 //! `hoppy`: the user's entry points. One file per subcommand; only `main` maps results to exit
 //! codes.
 
+mod fake_mcu;
 mod output;
 mod record;
 mod run;
@@ -24,6 +25,8 @@ enum Command {
     Sim(sim::SimArgs),
     /// Record HOPPY topics into a rosbag2 bag (MCAP storage).
     Record(record::RecordArgs),
+    /// A fake HOPPY microcontroller on a pseudo-terminal, simulating the robot (physical mode).
+    FakeMcu(fake_mcu::FakeMcuArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -39,6 +42,7 @@ fn main() -> std::process::ExitCode {
         Command::Run(args) => run::run(args),
         Command::Sim(args) => sim::run(args),
         Command::Record(args) => record::run(args),
+        Command::FakeMcu(args) => fake_mcu::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

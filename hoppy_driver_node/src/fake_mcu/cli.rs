@@ -23,10 +23,24 @@ use std::path::Path;
 pub fn run_cli(
     link: Option<&Path>,
     input: impl BufRead,
-    mut out: impl Write,
+    out: impl Write,
     exit_on_eof: bool,
 ) -> Result<(), DriverError> {
     let mcu = FakeMcu::open(link)?;
+    serve_cli(&mcu, input, out, exit_on_eof)
+}
+
+/// [`run_cli`] for a fake microcontroller opened by the caller (e.g. with the simulator as its
+/// plant, [`FakeMcu::open_with`]).
+///
+/// # Errors
+/// [`DriverError::Port`] if `out` cannot be written.
+pub fn serve_cli(
+    mcu: &FakeMcu,
+    input: impl BufRead,
+    mut out: impl Write,
+    exit_on_eof: bool,
+) -> Result<(), DriverError> {
     let werr = |e: std::io::Error| DriverError::Port {
         path: "stdout".into(),
         reason: e.to_string(),

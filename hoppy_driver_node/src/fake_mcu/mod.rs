@@ -14,7 +14,7 @@ mod faults;
 mod firmware;
 mod plant;
 
-pub use cli::run_cli;
+pub use cli::{run_cli, serve_cli};
 pub use faults::Fault;
 pub use firmware::{Firmware, FirmwareConfig, FirmwareStats};
 pub use plant::{Plant, PlantReading, TrivialPlant};
