@@ -5,22 +5,23 @@
 //! tracked point (for HOPPY the toe). [`FastChain::terms`] then evaluates, in one allocation-free
 //! forward pass and one backward pass over fixed-size arrays, everything a simulator step needs:
 //!
-//! - forward kinematics of the joint frames (one `sin_cos` per joint, rotations about the
-//!   coordinate axes applied as two-column updates),
-//! - the mass matrix `M(q)` by the composite rigid body algorithm,
-//! - the bias `C(q, dq) dq + G(q)` by the recursive Newton-Euler algorithm,
+//! - forward kinematics of the joint frames (one `sin_cos` per joint),
+//! - the mass matrix `M(q)` by the composite rigid body algorithm (CRBA),
+//! - the bias `C(q, dq) dq + G(q)` by the recursive Newton-Euler algorithm (RNEA),
 //! - the tracked point's position, velocity, Jacobian and `dJ/dt dq`.
 //!
-//! Spatial quantities are Plücker pairs of 3-vectors at the root origin, as in
-//! [`crate::chain`]: motions `(w, v)` and forces `(n, f)`. Body inertias are stored about the
-//! body origin (a point of the joint axis) in the body frame, so each call needs one rotation
-//! and one shift per body to get them at the root origin; no generic transform is composed in
-//! the hot path.
+//! The kinematics are done in the world frame (the point's Jacobian needs world axes and
+//! origins); the dynamics in body frames, Featherstone style: body inertias are constants
+//! there, and the transform across a joint whose origin has no rotation and whose axis is a
+//! coordinate axis is a plane rotation (four products per vector) plus a translation. Each
+//! joint's transform type is dispatched once per pass step, so the step is compiled for it.
+//! Joints with rotated origins or skew axes take a general 3x3 path.
 //!
 //! The results equal the generic [`Chain`] path to rounding (about 1e-15 relative; the tests
-//! in `tests/fast_kernel.rs` check 1e-12 at random states). The per-quantity methods
-//! ([`FastChain::mass_matrix`], [`FastChain::bias`], ...) run the same code in the same order
-//! as [`FastChain::terms`], so their results are bit-identical to the combined call.
+//! in `tests/fast_kernel.rs` check 1e-12 at random states, for HOPPY and a 5-joint arm with
+//! rotated origins and skew axes). The per-quantity methods ([`FastChain::mass_matrix`],
+//! [`FastChain::bias`], ...) run the same code as [`FastChain::terms`], so their results are
+//! bit-identical to the combined call.
 //!
 //! # Examples
 //!
@@ -130,6 +131,10 @@ struct FastJoint {
     axis: LocalAxis,
     /// Body mass, kg.
     mass: f64,
+    /// Centre of mass in the body frame, m.
+    com: Vector3<f64>,
+    /// Rotational inertia about the centre of mass, body frame, kg m^2.
+    inertia_com: Matrix3<f64>,
     /// First moment of mass `m c` in the body frame, kg m.
     first_moment: Vector3<f64>,
     /// Rotational inertia about the body origin, body frame, kg m^2.
@@ -154,6 +159,8 @@ impl FastJoint {
             origin_translation,
             axis: LocalAxis::new(axis),
             mass: m,
+            com: c,
+            inertia_com: body.inertia,
             first_moment: c * m,
             inertia,
         }

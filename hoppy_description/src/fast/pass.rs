@@ -1,8 +1,21 @@
-//! The hot loops of [`FastChain`]: forward kinematics, the velocity pass, CRBA and RNEA.
+//! The hot loops of [`FastChain`].
+//!
+//! Two representations are used, each where it is cheapest:
+//!
+//! - world frame: the forward kinematics (body rotations and origins), which the tracked
+//!   point's position and Jacobian need;
+//! - body frames (Featherstone's local spatial algebra): the velocity pass, RNEA and CRBA.
+//!   There the body inertias are constants, and the parent-to-child transform of a joint about
+//!   a coordinate axis is a plane rotation plus a translation.
+//!
+//! Each joint's rotation is dispatched once per pass step ([`Rel`] to a [`JointRot`] type),
+//! so the step's code is specialised for it. The forward step does the kinematics, the
+//! velocity pass and the body's Newton-Euler force together; the backward step does the RNEA
+//! force recursion and the CRBA together, so the independent dependency chains overlap.
 
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
-use super::{Anchor, FastChain};
+use super::{Anchor, FastChain, FastJoint, LocalAxis};
 use crate::urdf::Transform;
 
 /// Forward kinematics of a [`FastChain`] at one configuration, root frame.
@@ -18,8 +31,6 @@ pub struct FastFrames<const N: usize> {
     pos: [Vector3<f64>; N],
     /// Unit axis `z_i` of joint i.
     axis: [Vector3<f64>; N],
-    /// `p_i x z_i`: linear part of joint i's unit motion at the root origin, m.
-    moment: [Vector3<f64>; N],
     /// The body the tracked point is fixed on (`None`: the root).
     point_body: Option<usize>,
     /// The tracked point, m.
@@ -58,14 +69,25 @@ impl<const N: usize> FastFrames<N> {
     /// `z_j x (p - o_j)` for the joints that move it, zero for the others.
     #[inline]
     pub fn point_jacobian(&self) -> SMatrix<f64, 3, N> {
-        let mut jac = SMatrix::<f64, 3, N>::zeros();
-        if let Some(b) = self.point_body {
-            for j in 0..=b {
-                jac.set_column(j, &self.axis[j].cross(&(self.point - self.pos[j])));
-            }
-        }
-        jac
+        jacobian(&self.axis, &self.pos, self.point_body, &self.point)
     }
+}
+
+/// Column `j` is `z_j x (p - o_j)` for `j <= body`.
+#[inline(always)]
+fn jacobian<const N: usize>(
+    axis: &[Vector3<f64>; N],
+    pos: &[Vector3<f64>; N],
+    body: Option<usize>,
+    p: &Vector3<f64>,
+) -> SMatrix<f64, 3, N> {
+    let mut jac = SMatrix::<f64, 3, N>::zeros();
+    if let Some(b) = body {
+        for j in 0..=b {
+            jac.set_column(j, &axis[j].cross(&(p - pos[j])));
+        }
+    }
+    jac
 }
 
 /// Everything one simulator step needs from the rigid-body model, from [`FastChain::terms`].
@@ -85,212 +107,482 @@ pub struct FastTerms<const N: usize> {
     pub point_jdot_dq: Vector3<f64>,
 }
 
-/// Spatial velocities and velocity-product accelerations (`ddq = 0`, no gravity) of every body,
-/// Plücker coordinates at the root origin.
-#[derive(Debug, Clone, Copy)]
-struct Velocities<const N: usize> {
-    w: [Vector3<f64>; N],
-    v: [Vector3<f64>; N],
-    alpha: [Vector3<f64>; N],
-    acc: [Vector3<f64>; N],
+/// The rotation `Q` of a body frame relative to its parent (child to parent coordinates) at
+/// the current angle, with the joint's unit axis `a` in the body frame.
+trait JointRot {
+    /// `Q x`.
+    fn up(&self, x: &Vector3<f64>) -> Vector3<f64>;
+    /// `Q^T x`.
+    fn down(&self, x: &Vector3<f64>) -> Vector3<f64>;
+    /// `a . x`.
+    fn axis_dot(&self, x: &Vector3<f64>) -> f64;
+    /// `a k`.
+    fn axis_times(&self, k: f64) -> Vector3<f64>;
+    /// `x x (a k)`.
+    fn cross_axis(&self, x: &Vector3<f64>, k: f64) -> Vector3<f64>;
+    /// `m a`.
+    fn pick(&self, m: &Matrix3<f64>) -> Vector3<f64>;
+
+    /// `Q S Q^T` for a symmetric `S`: `B = Q S` by columns, then `Q B^T` by columns.
+    #[inline(always)]
+    fn up_symmetric(&self, s: &Matrix3<f64>) -> Matrix3<f64> {
+        let b0 = self.up(&s.column(0).into_owned());
+        let b1 = self.up(&s.column(1).into_owned());
+        let b2 = self.up(&s.column(2).into_owned());
+        Matrix3::from_columns(&[
+            self.up(&Vector3::new(b0.x, b1.x, b2.x)),
+            self.up(&Vector3::new(b0.y, b1.y, b2.y)),
+            self.up(&Vector3::new(b0.z, b1.z, b2.z)),
+        ])
+    }
+
+    /// `R Q`.
+    fn right_of(&self, r: &Matrix3<f64>) -> Matrix3<f64>;
 }
 
-/// A spatial inertia at the root origin: mass, first moment `h = m c`, rotational inertia
-/// about the origin.
+/// Rotation about the body's `x` axis, `(sin, cos)`.
 #[derive(Debug, Clone, Copy)]
-struct Inertia {
+struct RotX(f64, f64);
+/// Rotation about the body's `y` axis, `(sin, cos)`.
+#[derive(Debug, Clone, Copy)]
+struct RotY(f64, f64);
+/// Rotation about the body's `z` axis, `(sin, cos)`.
+#[derive(Debug, Clone, Copy)]
+struct RotZ(f64, f64);
+/// Any rotation and axis.
+#[derive(Debug, Clone, Copy)]
+struct RotFull(Matrix3<f64>, Vector3<f64>);
+
+impl JointRot for RotX {
+    #[inline(always)]
+    fn up(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        let RotX(s, c) = *self;
+        Vector3::new(x.x, c * x.y - s * x.z, s * x.y + c * x.z)
+    }
+    #[inline(always)]
+    fn down(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        let RotX(s, c) = *self;
+        Vector3::new(x.x, c * x.y + s * x.z, c * x.z - s * x.y)
+    }
+    #[inline(always)]
+    fn axis_dot(&self, x: &Vector3<f64>) -> f64 {
+        x.x
+    }
+    #[inline(always)]
+    fn axis_times(&self, k: f64) -> Vector3<f64> {
+        Vector3::new(k, 0.0, 0.0)
+    }
+    #[inline(always)]
+    fn cross_axis(&self, x: &Vector3<f64>, k: f64) -> Vector3<f64> {
+        Vector3::new(0.0, x.z * k, -(x.y * k))
+    }
+    #[inline(always)]
+    fn pick(&self, m: &Matrix3<f64>) -> Vector3<f64> {
+        m.column(0).into_owned()
+    }
+    #[inline(always)]
+    fn right_of(&self, r: &Matrix3<f64>) -> Matrix3<f64> {
+        let RotX(s, c) = *self;
+        let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+        Matrix3::from_columns(&[c0.into(), c1 * c + c2 * s, c2 * c - c1 * s])
+    }
+}
+
+impl JointRot for RotY {
+    #[inline(always)]
+    fn up(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        let RotY(s, c) = *self;
+        Vector3::new(c * x.x + s * x.z, x.y, c * x.z - s * x.x)
+    }
+    #[inline(always)]
+    fn down(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        let RotY(s, c) = *self;
+        Vector3::new(c * x.x - s * x.z, x.y, s * x.x + c * x.z)
+    }
+    #[inline(always)]
+    fn axis_dot(&self, x: &Vector3<f64>) -> f64 {
+        x.y
+    }
+    #[inline(always)]
+    fn axis_times(&self, k: f64) -> Vector3<f64> {
+        Vector3::new(0.0, k, 0.0)
+    }
+    #[inline(always)]
+    fn cross_axis(&self, x: &Vector3<f64>, k: f64) -> Vector3<f64> {
+        Vector3::new(-(x.z * k), 0.0, x.x * k)
+    }
+    #[inline(always)]
+    fn pick(&self, m: &Matrix3<f64>) -> Vector3<f64> {
+        m.column(1).into_owned()
+    }
+    #[inline(always)]
+    fn right_of(&self, r: &Matrix3<f64>) -> Matrix3<f64> {
+        let RotY(s, c) = *self;
+        let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+        Matrix3::from_columns(&[c0 * c - c2 * s, c1.into(), c0 * s + c2 * c])
+    }
+}
+
+impl JointRot for RotZ {
+    #[inline(always)]
+    fn up(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        let RotZ(s, c) = *self;
+        Vector3::new(c * x.x - s * x.y, s * x.x + c * x.y, x.z)
+    }
+    #[inline(always)]
+    fn down(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        let RotZ(s, c) = *self;
+        Vector3::new(c * x.x + s * x.y, c * x.y - s * x.x, x.z)
+    }
+    #[inline(always)]
+    fn axis_dot(&self, x: &Vector3<f64>) -> f64 {
+        x.z
+    }
+    #[inline(always)]
+    fn axis_times(&self, k: f64) -> Vector3<f64> {
+        Vector3::new(0.0, 0.0, k)
+    }
+    #[inline(always)]
+    fn cross_axis(&self, x: &Vector3<f64>, k: f64) -> Vector3<f64> {
+        Vector3::new(x.y * k, -(x.x * k), 0.0)
+    }
+    #[inline(always)]
+    fn pick(&self, m: &Matrix3<f64>) -> Vector3<f64> {
+        m.column(2).into_owned()
+    }
+    #[inline(always)]
+    fn right_of(&self, r: &Matrix3<f64>) -> Matrix3<f64> {
+        let RotZ(s, c) = *self;
+        let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+        Matrix3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into()])
+    }
+}
+
+impl JointRot for RotFull {
+    #[inline(always)]
+    fn up(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        self.0 * x
+    }
+    #[inline(always)]
+    fn down(&self, x: &Vector3<f64>) -> Vector3<f64> {
+        self.0.tr_mul(x)
+    }
+    #[inline(always)]
+    fn axis_dot(&self, x: &Vector3<f64>) -> f64 {
+        self.1.dot(x)
+    }
+    #[inline(always)]
+    fn axis_times(&self, k: f64) -> Vector3<f64> {
+        self.1 * k
+    }
+    #[inline(always)]
+    fn cross_axis(&self, x: &Vector3<f64>, k: f64) -> Vector3<f64> {
+        x.cross(&(self.1 * k))
+    }
+    #[inline(always)]
+    fn pick(&self, m: &Matrix3<f64>) -> Vector3<f64> {
+        m * self.1
+    }
+    #[inline(always)]
+    fn right_of(&self, r: &Matrix3<f64>) -> Matrix3<f64> {
+        r * self.0
+    }
+}
+
+/// Runs `$body` with `$r` bound to joint `$joint`'s rotation at `$sc = (sin, cos)`, as the
+/// concrete [`JointRot`] type: an elementary rotation when the joint origin has no rotation
+/// and the axis is a coordinate axis, the full matrix otherwise.
+macro_rules! dispatch {
+    ($joint:expr, $sc:expr, |$r:ident| $body:expr) => {{
+        let joint: &FastJoint = $joint;
+        let (s, c): (f64, f64) = $sc;
+        match (&joint.origin_rotation, &joint.axis) {
+            (None, LocalAxis::X) => {
+                let $r = RotX(s, c);
+                $body
+            }
+            (None, LocalAxis::Y) => {
+                let $r = RotY(s, c);
+                $body
+            }
+            (None, LocalAxis::Z) => {
+                let $r = RotZ(s, c);
+                $body
+            }
+            (e, axis) => {
+                let e = e.unwrap_or_else(Matrix3::identity);
+                let a = match axis {
+                    LocalAxis::X => Vector3::x(),
+                    LocalAxis::Y => Vector3::y(),
+                    LocalAxis::Z => Vector3::z(),
+                    LocalAxis::General { axis, .. } => *axis,
+                };
+                let $r = RotFull(axis.apply(&e, s, c).0, a);
+                $body
+            }
+        }
+    }};
+}
+
+/// A spatial force `(n, f)`: moment about the frame origin and force, in that frame.
+type Force = (Vector3<f64>, Vector3<f64>);
+
+/// Force of a child frame expressed in its parent frame: `f' = Q f`, `n' = Q n + t x f'`.
+#[inline(always)]
+fn force_up<R: JointRot>(rot: &R, t: &Vector3<f64>, (n, f): &Force) -> Force {
+    let fp = rot.up(f);
+    (rot.up(n) + t.cross(&fp), fp)
+}
+
+/// A composite inertia in a body frame about its origin: mass, first moment, rotational
+/// inertia.
+#[derive(Debug, Clone, Copy)]
+struct Composite {
     m: f64,
     h: Vector3<f64>,
     i: Matrix3<f64>,
 }
 
-impl Inertia {
-    /// Momentum `(n, f)` of this inertia moving with `(w, v)`.
-    #[inline(always)]
-    fn apply(&self, w: &Vector3<f64>, v: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-        (self.i * w + self.h.cross(v), v * self.m - self.h.cross(w))
-    }
-
-    #[inline(always)]
-    fn add(&mut self, other: &Self) {
-        self.m += other.m;
-        self.h += other.h;
-        self.i += other.i;
+/// A child's composite inertia expressed in its parent's frame about the parent's origin
+/// (child origin at `t` in parent coordinates).
+#[inline(always)]
+fn composite_up<R: JointRot>(rot: &R, t: &Vector3<f64>, c: &Composite) -> Composite {
+    let hr = rot.up(&c.h);
+    let ir = rot.up_symmetric(&c.i);
+    let h = hr + t * c.m;
+    // I_p = I_r + (t.h + t.hr) 1 - t h^T - hr t^T (the last two terms sum to a symmetric matrix)
+    let d = t.dot(&h) + t.dot(&hr);
+    let sym = |a: usize, b: usize| t[a] * h[b] + hr[a] * t[b];
+    let (xy, xz, yz) = (
+        ir[(0, 1)] - sym(0, 1),
+        ir[(0, 2)] - sym(0, 2),
+        ir[(1, 2)] - sym(1, 2),
+    );
+    Composite {
+        m: c.m,
+        h,
+        i: Matrix3::new(
+            ir[(0, 0)] + d - sym(0, 0),
+            xy,
+            xz,
+            xy,
+            ir[(1, 1)] + d - sym(1, 1),
+            yz,
+            xz,
+            yz,
+            ir[(2, 2)] + d - sym(2, 2),
+        ),
     }
 }
 
-/// `R S R^T` for a symmetric `S`, computing the six distinct entries only.
-#[inline(always)]
-fn rotate_symmetric(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
-    let a = r * s;
-    let e =
-        |x: usize, y: usize| a[(x, 0)] * r[(y, 0)] + a[(x, 1)] * r[(y, 1)] + a[(x, 2)] * r[(y, 2)];
-    let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
-    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+/// State carried root to tip by the forward pass.
+#[derive(Debug, Clone, Copy)]
+struct Forward {
+    /// World rotation and origin of the previous body.
+    r: Matrix3<f64>,
+    p: Vector3<f64>,
+    /// Previous body's spatial velocity, velocity-product acceleration (no gravity) and the
+    /// gravity, in its own frame at its origin.
+    w: Vector3<f64>,
+    v: Vector3<f64>,
+    alpha: Vector3<f64>,
+    acc: Vector3<f64>,
+    g: Vector3<f64>,
+}
+
+/// What the forward pass leaves for the backward pass and the tracked point.
+#[derive(Debug, Clone, Copy)]
+struct Pass<const N: usize> {
+    /// `(sin, cos)` of every joint angle.
+    sc: [(f64, f64); N],
+    /// World frames (only when the kinematics were asked for).
+    rot: [Matrix3<f64>; N],
+    pos: [Vector3<f64>; N],
+    axis: [Vector3<f64>; N],
+    /// Newton-Euler force of each body alone, own frame, about its origin (only with `dq`).
+    force: [Force; N],
+    /// The tracked body's motion, own frame: `(w, v, alpha, acc)` (only with `dq`).
+    tracked: [Vector3<f64>; 4],
 }
 
 impl<const N: usize> FastChain<N> {
+    /// The forward pass root to tip: `(sin, cos)` of every angle first (a libm call clobbers
+    /// every vector register, so calls inside the recursion would spill its state), then per
+    /// joint the world kinematics (if `KIN`), and the body-frame velocity pass and the body's
+    /// Newton-Euler force (if `dq` is given).
+    #[inline(always)]
+    fn forward<const KIN: bool>(
+        &self,
+        q: &SVector<f64, N>,
+        dq: Option<&SVector<f64, N>>,
+    ) -> Pass<N> {
+        let mut sc = [(0.0, 1.0); N];
+        for (out, q) in sc.iter_mut().zip(q.iter()) {
+            *out = q.sin_cos();
+        }
+        let zero = Vector3::zeros();
+        let mut out = Pass {
+            sc,
+            rot: [Matrix3::zeros(); N],
+            pos: [zero; N],
+            axis: [zero; N],
+            force: [(zero, zero); N],
+            tracked: [zero; 4],
+        };
+        let tracked = match self.anchor {
+            Anchor::Root(_) => N,
+            Anchor::Body { body, .. } => body,
+        };
+        let mut st = Forward {
+            r: Matrix3::identity(),
+            p: zero,
+            w: zero,
+            v: zero,
+            alpha: zero,
+            acc: zero,
+            g: self.gravity,
+        };
+        for (i, j) in self.joints.iter().enumerate() {
+            dispatch!(j, sc[i], |r| {
+                if KIN {
+                    let (ri, pi, zi) = fk_step(&r, j, &st.r, &st.p);
+                    out.rot[i] = ri;
+                    out.pos[i] = pi;
+                    out.axis[i] = zi;
+                    st.r = ri;
+                    st.p = pi;
+                }
+                if let Some(dq) = dq {
+                    motion_step(&r, j, dq[i], &mut st);
+                    out.force[i] = newton_euler(j, &st);
+                    if i == tracked {
+                        out.tracked = [st.w, st.v, st.alpha, st.acc];
+                    }
+                }
+            });
+        }
+        out
+    }
+
+    /// The backward pass tip to root: the RNEA force recursion `F_{i-1} += X_i^T F_i`,
+    /// `tau_i = S_i . F_i` (if `BIAS`) and the composite rigid body algorithm (if `MASS`),
+    /// both in body frames.
+    #[inline(always)]
+    fn backward<const MASS: bool, const BIAS: bool>(
+        &self,
+        pass: &Pass<N>,
+    ) -> (SMatrix<f64, N, N>, SVector<f64, N>) {
+        let zero = Vector3::zeros();
+        let mut mass = SMatrix::<f64, N, N>::zeros();
+        let mut tau = SVector::<f64, N>::zeros();
+        let mut carried: Force = (zero, zero);
+        let mut comp = Composite {
+            m: 0.0,
+            h: zero,
+            i: Matrix3::zeros(),
+        };
+        // Ic_k S_k of the joints below, expressed in the current body's frame.
+        let mut columns: [Force; N] = [(zero, zero); N];
+        for i in (0..N).rev() {
+            let j = &self.joints[i];
+            let t = &j.origin_translation;
+            dispatch!(j, pass.sc[i], |r| {
+                if BIAS {
+                    let (n, f) = &pass.force[i];
+                    let total = (n + carried.0, f + carried.1);
+                    tau[i] = r.axis_dot(&total.0);
+                    if i > 0 {
+                        carried = force_up(&r, t, &total);
+                    }
+                }
+                if MASS {
+                    comp.m += j.mass;
+                    comp.h += j.first_moment;
+                    comp.i += j.inertia;
+                    // Ic S_i = (Ic a, a x h)
+                    columns[i] = (r.pick(&comp.i), -r.cross_axis(&comp.h, 1.0));
+                    for k in i..N {
+                        let mik = r.axis_dot(&columns[k].0);
+                        mass[(i, k)] = mik;
+                        mass[(k, i)] = mik;
+                    }
+                    if i > 0 {
+                        for col in columns.iter_mut().skip(i) {
+                            *col = force_up(&r, t, col);
+                        }
+                        comp = composite_up(&r, t, &comp);
+                    }
+                }
+            });
+        }
+        (mass, tau)
+    }
+
+    /// World velocity and `dJ/dt dq` of the tracked point from its body's motion.
+    #[inline(always)]
+    fn point_motion_of(&self, pass: &Pass<N>) -> (Vector3<f64>, Vector3<f64>) {
+        match self.anchor {
+            Anchor::Root(_) => (Vector3::zeros(), Vector3::zeros()),
+            Anchor::Body { body, offset } => {
+                let [w, v, alpha, acc] = &pass.tracked;
+                let vp = v + w.cross(&offset);
+                let ap = acc + alpha.cross(&offset) + w.cross(&vp);
+                let r = &pass.rot[body];
+                (r * vp, r * ap)
+            }
+        }
+    }
+
+    /// World position of the tracked point.
+    #[inline(always)]
+    fn point_of(&self, pass: &Pass<N>) -> (Option<usize>, Vector3<f64>) {
+        match self.anchor {
+            Anchor::Root(world) => (None, world),
+            Anchor::Body { body, offset } => (Some(body), pass.rot[body] * offset + pass.pos[body]),
+        }
+    }
+
     /// Forward kinematics at `q` (rad, root to tip): one `sin_cos` per joint.
     #[inline]
     pub fn frames(&self, q: &SVector<f64, N>) -> FastFrames<N> {
-        let mut out = FastFrames {
-            joint_rot: [Matrix3::zeros(); N],
-            rot: [Matrix3::zeros(); N],
-            pos: [Vector3::zeros(); N],
-            axis: [Vector3::zeros(); N],
-            moment: [Vector3::zeros(); N],
-            point_body: None,
-            point: Vector3::zeros(),
-        };
-        let mut r = Matrix3::identity();
-        let mut p = Vector3::zeros();
+        let pass = self.forward::<true>(q, None);
+        let (point_body, point) = self.point_of(&pass);
+        let mut joint_rot = pass.rot;
         for (i, j) in self.joints.iter().enumerate() {
-            let rj = match &j.origin_rotation {
-                None => r,
-                Some(e) => r * e,
+            let parent = if i == 0 {
+                Matrix3::identity()
+            } else {
+                pass.rot[i - 1]
             };
-            p += r * j.origin_translation;
-            let (s, c) = q[i].sin_cos();
-            let (ri, zi) = j.axis.apply(&rj, s, c);
-            out.joint_rot[i] = rj;
-            out.rot[i] = ri;
-            out.pos[i] = p;
-            out.axis[i] = zi;
-            out.moment[i] = p.cross(&zi);
-            r = ri;
+            joint_rot[i] = match &j.origin_rotation {
+                None => parent,
+                Some(e) => parent * e,
+            };
         }
-        match self.anchor {
-            Anchor::Root(world) => out.point = world,
-            Anchor::Body { body, offset } => {
-                out.point_body = Some(body);
-                out.point = out.rot[body] * offset + out.pos[body];
-            }
+        FastFrames {
+            joint_rot,
+            rot: pass.rot,
+            pos: pass.pos,
+            axis: pass.axis,
+            point_body,
+            point,
         }
-        out
-    }
-
-    /// Body velocities for `dq` and velocity-product accelerations, forward recursion
-    /// `v_i = v_{i-1} + S_i dq_i`, `a_i = a_{i-1} + v_{i-1} x S_i dq_i`.
-    #[inline(always)]
-    fn velocities(&self, f: &FastFrames<N>, dq: &SVector<f64, N>) -> Velocities<N> {
-        let mut out = Velocities {
-            w: [Vector3::zeros(); N],
-            v: [Vector3::zeros(); N],
-            alpha: [Vector3::zeros(); N],
-            acc: [Vector3::zeros(); N],
-        };
-        let (mut w, mut v) = (Vector3::zeros(), Vector3::zeros());
-        let (mut al, mut a) = (Vector3::zeros(), Vector3::zeros());
-        for i in 0..N {
-            let zq = f.axis[i] * dq[i];
-            let mq = f.moment[i] * dq[i];
-            al += w.cross(&zq);
-            a += w.cross(&mq) + v.cross(&zq);
-            w += zq;
-            v += mq;
-            out.w[i] = w;
-            out.v[i] = v;
-            out.alpha[i] = al;
-            out.acc[i] = a;
-        }
-        out
-    }
-
-    /// Velocity and `dJ/dt dq` of the tracked point.
-    #[inline(always)]
-    fn point_motion_of(
-        &self,
-        f: &FastFrames<N>,
-        vel: &Velocities<N>,
-    ) -> (Vector3<f64>, Vector3<f64>) {
-        match f.point_body {
-            None => (Vector3::zeros(), Vector3::zeros()),
-            Some(b) => {
-                let p = f.point;
-                let w = vel.w[b];
-                let vp = vel.v[b] + w.cross(&p);
-                (vp, vel.acc[b] + vel.alpha[b].cross(&p) + w.cross(&vp))
-            }
-        }
-    }
-
-    /// Spatial inertia of body `i` at the root origin.
-    #[inline(always)]
-    fn body_inertia(&self, f: &FastFrames<N>, i: usize) -> Inertia {
-        let j = &self.joints[i];
-        let (r, p) = (&f.rot[i], &f.pos[i]);
-        let hw = r * j.first_moment;
-        let h = p * j.mass + hw;
-        // shift from the body origin p to the root origin:
-        // I_O = I_p + (p.h + p.hw) 1 - p h^T - hw p^T, with h = m p + hw
-        let d = p.dot(&h) + p.dot(&hw);
-        let mut i_o = rotate_symmetric(r, &j.inertia) - p * h.transpose() - hw * p.transpose();
-        for k in 0..3 {
-            i_o[(k, k)] += d;
-        }
-        Inertia {
-            m: j.mass,
-            h,
-            i: i_o,
-        }
-    }
-
-    /// The backward pass: composite inertias and the mass matrix (if `MASS`), body forces and
-    /// the bias (if `vel` is given).
-    #[inline(always)]
-    fn backward<const MASS: bool>(
-        &self,
-        f: &FastFrames<N>,
-        vel: Option<&Velocities<N>>,
-    ) -> (SMatrix<f64, N, N>, SVector<f64, N>) {
-        let mut mass = SMatrix::<f64, N, N>::zeros();
-        let mut tau = SVector::<f64, N>::zeros();
-        let mut comp = Inertia {
-            m: 0.0,
-            h: Vector3::zeros(),
-            i: Matrix3::zeros(),
-        };
-        let (mut f_n, mut f_f) = (Vector3::zeros(), Vector3::zeros());
-        let g = &self.gravity;
-        for i in (0..N).rev() {
-            let body = self.body_inertia(f, i);
-            let (z, s) = (&f.axis[i], &f.moment[i]);
-            if MASS {
-                comp.add(&body);
-                let (n, fo) = comp.apply(z, s);
-                for j in 0..=i {
-                    let mji = f.axis[j].dot(&n) + f.moment[j].dot(&fo);
-                    mass[(j, i)] = mji;
-                    mass[(i, j)] = mji;
-                }
-            }
-            if let Some(vel) = vel {
-                // f_i = I a + v x* (I v) - I (0, g)
-                let (w, v) = (&vel.w[i], &vel.v[i]);
-                let (ln, lf) = body.apply(w, v);
-                let (an, af) = body.apply(&vel.alpha[i], &vel.acc[i]);
-                f_n += an + w.cross(&ln) + v.cross(&lf) - body.h.cross(g);
-                f_f += af + w.cross(&lf) - g * body.m;
-                tau[i] = z.dot(&f_n) + s.dot(&f_f);
-            }
-        }
-        (mass, tau)
     }
 
     /// Everything at once: forward kinematics, `M(q)`, bias `C dq + G`, and the tracked point's
     /// position, velocity, Jacobian and `dJ/dt dq`.
     #[inline]
     pub fn terms(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> FastTerms<N> {
-        let f = self.frames(q);
-        let vel = self.velocities(&f, dq);
-        let (mass_matrix, bias) = self.backward::<true>(&f, Some(&vel));
-        let (point_velocity, point_jdot_dq) = self.point_motion_of(&f, &vel);
+        let pass = self.forward::<true>(q, Some(dq));
+        let (mass_matrix, bias) = self.backward::<true, true>(&pass);
+        let (body, point_position) = self.point_of(&pass);
+        let (point_velocity, point_jdot_dq) = self.point_motion_of(&pass);
         FastTerms {
             mass_matrix,
             bias,
-            point_position: f.point,
+            point_position,
             point_velocity,
-            point_jacobian: f.point_jacobian(),
+            point_jacobian: jacobian(&pass.axis, &pass.pos, body, &point_position),
             point_jdot_dq,
         }
     }
@@ -298,28 +590,29 @@ impl<const N: usize> FastChain<N> {
     /// The joint-space mass matrix `M(q)` (CRBA), kg m^2.
     #[inline]
     pub fn mass_matrix(&self, q: &SVector<f64, N>) -> SMatrix<f64, N, N> {
-        let f = self.frames(q);
-        self.backward::<true>(&f, None).0
+        let pass = self.forward::<false>(q, None);
+        self.backward::<true, false>(&pass).0
     }
 
     /// The bias `C(q, dq) dq + G(q)` (RNEA with `ddq = 0`), N m.
     #[inline]
     pub fn bias(&self, q: &SVector<f64, N>, dq: &SVector<f64, N>) -> SVector<f64, N> {
-        let f = self.frames(q);
-        let vel = self.velocities(&f, dq);
-        self.backward::<false>(&f, Some(&vel)).1
+        let pass = self.forward::<false>(q, Some(dq));
+        self.backward::<false, true>(&pass).1
     }
 
     /// Position of the tracked point, m.
     #[inline]
     pub fn point_position(&self, q: &SVector<f64, N>) -> Vector3<f64> {
-        self.frames(q).point
+        self.point_of(&self.forward::<true>(q, None)).1
     }
 
     /// Jacobian (3 x N) of the tracked point.
     #[inline]
     pub fn point_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 3, N> {
-        self.frames(q).point_jacobian()
+        let pass = self.forward::<true>(q, None);
+        let (body, p) = self.point_of(&pass);
+        jacobian(&pass.axis, &pass.pos, body, &p)
     }
 
     /// Velocity `J dq` (m/s) and `dJ/dt dq` (m/s^2) of the tracked point.
@@ -329,8 +622,48 @@ impl<const N: usize> FastChain<N> {
         q: &SVector<f64, N>,
         dq: &SVector<f64, N>,
     ) -> (Vector3<f64>, Vector3<f64>) {
-        let f = self.frames(q);
-        let vel = self.velocities(&f, dq);
-        self.point_motion_of(&f, &vel)
+        self.point_motion_of(&self.forward::<true>(q, Some(dq)))
     }
+}
+
+/// World kinematics of one joint: `R_i = R_{i-1} Q`, `p_i = p_{i-1} + R_{i-1} t`, `z_i = R_i a`.
+#[inline(always)]
+fn fk_step<R: JointRot>(
+    rot: &R,
+    j: &FastJoint,
+    r_prev: &Matrix3<f64>,
+    p_prev: &Vector3<f64>,
+) -> (Matrix3<f64>, Vector3<f64>, Vector3<f64>) {
+    let p = p_prev + r_prev * j.origin_translation;
+    let r = rot.right_of(r_prev);
+    let z = rot.pick(&r);
+    (r, p, z)
+}
+
+/// The velocity pass through one joint, in the child's frame: the parent's motion moved to
+/// the joint origin and rotated, plus `S dq` and the velocity product `v x S dq`.
+#[inline(always)]
+fn motion_step<R: JointRot>(rot: &R, j: &FastJoint, dq: f64, st: &mut Forward) {
+    let t = &j.origin_translation;
+    let w = rot.down(&st.w) + rot.axis_times(dq);
+    let v = rot.down(&(st.v + st.w.cross(t)));
+    st.acc = rot.down(&(st.acc + st.alpha.cross(t))) + rot.cross_axis(&v, dq);
+    st.alpha = rot.down(&st.alpha) + rot.cross_axis(&w, dq);
+    st.g = rot.down(&st.g);
+    st.w = w;
+    st.v = v;
+}
+
+/// Newton-Euler force of one body about its CoM, moments moved to the body origin: the
+/// spatial force `(n, f)` it needs for its motion against gravity.
+#[inline(always)]
+fn newton_euler(j: &FastJoint, st: &Forward) -> Force {
+    let c = &j.com;
+    let (w, al) = (&st.w, &st.alpha);
+    // classical acceleration of the CoM: spatial acceleration at c plus w x v_c
+    let v_c = st.v + w.cross(c);
+    let a_c = st.acc - st.g + al.cross(c) + w.cross(&v_c);
+    let f = a_c * j.mass;
+    let ic = &j.inertia_com;
+    (ic * al + w.cross(&(ic * w)) + c.cross(&f), f)
 }
