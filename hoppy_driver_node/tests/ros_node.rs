@@ -113,6 +113,9 @@ fn node_over_ros_with_the_fake_mcu() {
         |joint_msgs: &mut u64, touchdowns: &mut u64, streaming_enabled: &mut bool| {
             while let Ok(Some(m)) = js.take() {
                 *joint_msgs += 1;
+                if let [vh, vk] = m.velocity[..] {
+                    peak_velocity = [peak_velocity[0].max(vh), peak_velocity[1].min(vk)];
+                }
                 last_js = Some(m);
             }
             while let Ok(Some(c)) = contact.take() {
@@ -161,9 +164,11 @@ fn node_over_ros_with_the_fake_mcu() {
         (m.position.len(), m.velocity.len(), m.effort.len()),
         (2, 2, 2)
     );
-    drop(take_all);
     // +3 V drove the hip up, -3 V the knee down...
-    assert!(peak_velocity[0] > 0.5 && peak_velocity[1] < -0.5, "{peak_velocity:?}");
+    assert!(
+        peak_velocity[0] > 0.5 && peak_velocity[1] < -0.5,
+        "{peak_velocity:?}"
+    );
     // ...until the soft limits (hip 2.4, knee -2.6 rad) stopped them.
     assert!(m.position[0] < 2.45 && m.position[1] > -2.65, "{m:?}");
     assert!(
