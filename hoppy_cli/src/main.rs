@@ -2,6 +2,7 @@
 //! codes.
 
 mod fake_mcu;
+mod launch;
 mod output;
 mod record;
 mod run;
@@ -27,6 +28,8 @@ enum Command {
     Record(record::RecordArgs),
     /// A fake HOPPY microcontroller on a pseudo-terminal, simulating the robot (physical mode).
     FakeMcu(fake_mcu::FakeMcuArgs),
+    /// Run a launch file (sim, hardware, or a path) without ROS.
+    Launch(launch::LaunchArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -43,6 +46,7 @@ fn main() -> std::process::ExitCode {
         Command::Sim(args) => sim::run(args),
         Command::Record(args) => record::run(args),
         Command::FakeMcu(args) => fake_mcu::run(args),
+        Command::Launch(args) => launch::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
