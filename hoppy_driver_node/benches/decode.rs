@@ -20,7 +20,7 @@ fn frames() -> Vec<Frame> {
                 status: 0x02,
                 faults: 0,
                 cmd_seq: k.wrapping_sub(1),
-                cmd_host_time_us: u32::from(k) * 1000 - 300,
+                cmd_host_time_us: (u32::from(k) * 1000).wrapping_sub(300),
             }),
         })
         .collect()

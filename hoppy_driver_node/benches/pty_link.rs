@@ -35,6 +35,28 @@ fn main() {
         }
     });
     let wall = t0.elapsed().as_secs_f64();
+    // One-way sensor latency: MCU tick time of a frame -> host decoded it (same process, so
+    // both clocks are CLOCK_MONOTONIC).
+    let boot = r.mcu.boot_instant().expect("ticking");
+    let origin = r.clock.origin();
+    let mut one_way: Vec<i64> = r
+        .samples
+        .iter()
+        .filter(|s| s.host_time_ns > 0)
+        .map(|s| {
+            let host = origin + std::time::Duration::from_nanos(s.host_time_ns - 1_000_000_000);
+            let mcu = boot + std::time::Duration::from_nanos(s.mcu_time_ns);
+            if host >= mcu {
+                (host - mcu).as_micros() as i64
+            } else {
+                -((mcu - host).as_micros() as i64)
+            }
+        })
+        .collect();
+    let n_skip = one_way.len().saturating_sub((secs * 1000) as usize);
+    one_way.drain(..n_skip);
+    one_way.sort_unstable();
+    let qo = |p: f64| one_way[((one_way.len() - 1) as f64 * p).round() as usize];
     let d1 = r.link.core().diagnostics(r.now()).decoder;
     let m1 = r.mcu.stats();
     let got = d1.frames - d0.frames;
@@ -42,12 +64,26 @@ fn main() {
     rtts.sort_unstable();
     let q = |p: f64| rtts[((rtts.len() - 1) as f64 * p).round() as usize];
     println!("== sustained link over a pty, {secs} s ==");
-    println!("fake MCU ticks/s        {:.1}", (m1.ticks - m0.ticks) as f64 / wall);
+    println!(
+        "fake MCU ticks/s        {:.1}",
+        (m1.ticks - m0.ticks) as f64 / wall
+    );
     println!("frames received/s       {:.1}", got as f64 / wall);
     println!("received / sent         {:.5}", got as f64 / sent as f64);
     println!("lost by sequence        {}", d1.lost - d0.lost);
     println!("rejected                {}", d1.rejected() - d0.rejected());
-    println!("sensor stalls           {}", r.link.core().counters().sensor_stalls);
+    println!(
+        "sensor stalls           {}",
+        r.link.core().counters().sensor_stalls
+    );
+    println!(
+        "sensor frame one-way (MCU tick -> decoded by the driver), n={}: p50 {} us, p90 {} us, p99 {} us, max {} us",
+        one_way.len(),
+        qo(0.5),
+        qo(0.9),
+        qo(0.99),
+        qo(1.0)
+    );
     println!(
         "round trip (host command -> MCU applies -> echo received), n={}: p50 {} us, p90 {} us, p99 {} us, max {} us",
         rtts.len(),
@@ -61,7 +97,13 @@ fn main() {
     let base = r.link.core().diagnostics(r.now());
     let n = 20;
     for _ in 0..n {
-        for f in [Fault::Drop(3), Fault::Corrupt(2), Fault::Truncate(1), Fault::Garbage(40), Fault::CorruptRx(1)] {
+        for f in [
+            Fault::Drop(3),
+            Fault::Corrupt(2),
+            Fault::Truncate(1),
+            Fault::Garbage(40),
+            Fault::CorruptRx(1),
+        ] {
             r.mcu.inject(f);
             r.run_ms(15, |l, now| l.core_mut().set_command(now, [2.0, -2.0]));
         }
@@ -76,9 +118,23 @@ fn main() {
     println!("|---|---|---|");
     println!("| dropped sensor frames | {} | lost (seq gaps) {} of {} expected (drop+corrupt+truncate) |", st.dropped, lost, st.dropped + st.corrupted + st.truncated);
     println!("| corrupted sensor frames | {} | rejected: cobs {} crc {} truncated {} malformed {} oversized {} = {} |", st.corrupted, d.decoder.cobs - base.decoder.cobs, d.decoder.crc - base.decoder.crc, d.decoder.truncated - base.decoder.truncated, d.decoder.malformed - base.decoder.malformed, d.decoder.oversized - base.decoder.oversized, rej);
-    println!("| truncated sensor frames | {} | (in the rejected total above) |", st.truncated);
+    println!(
+        "| truncated sensor frames | {} | (in the rejected total above) |",
+        st.truncated
+    );
     println!("| garbage bursts | {} | (in the rejected total above: {} beyond the corrupted + truncated frames) |", st.garbage_bursts, rej.saturating_sub(st.corrupted + st.truncated));
-    println!("| corrupted commands | {} | firmware rejected {}, driver saw the RX-error flag {} times |", st.corrupted_rx, st.firmware.rx_errors, d.counters.mcu_rx_errors - base.counters.mcu_rx_errors);
-    println!("| fake MCU write overflow bytes | {} | |", st.bytes_overflowed);
-    println!("stream still enabled after all that: {}", r.link.core().enabled());
+    println!(
+        "| corrupted commands | {} | firmware rejected {}, driver saw the RX-error flag {} times |",
+        st.corrupted_rx,
+        st.firmware.rx_errors,
+        d.counters.mcu_rx_errors - base.counters.mcu_rx_errors
+    );
+    println!(
+        "| fake MCU write overflow bytes | {} | |",
+        st.bytes_overflowed
+    );
+    println!(
+        "stream still enabled after all that: {}",
+        r.link.core().enabled()
+    );
 }

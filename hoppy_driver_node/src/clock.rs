@@ -24,6 +24,13 @@ impl MonotonicClock {
     }
 }
 
+impl MonotonicClock {
+    /// The instant that [`Clock::now_ns`] maps to 1 s (for relating other `Instant`s).
+    pub fn origin(&self) -> Instant {
+        self.origin
+    }
+}
+
 impl Default for MonotonicClock {
     fn default() -> Self {
         Self::new()

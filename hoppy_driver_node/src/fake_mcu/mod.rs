@@ -79,6 +79,7 @@ enum Control {
 
 struct Shared {
     path: Mutex<PathBuf>,
+    boot: Mutex<Option<Instant>>,
     stats: Mutex<McuStats>,
     stop: AtomicBool,
 }
@@ -166,6 +167,7 @@ impl FakeMcu {
         let pty = open_pty(link)?;
         let shared = Arc::new(Shared {
             path: Mutex::new(pty.path.clone()),
+            boot: Mutex::new(None),
             stats: Mutex::new(McuStats::default()),
             stop: AtomicBool::new(false),
         });
@@ -208,6 +210,12 @@ impl FakeMcu {
     /// raised on the host side): see [`McuStats::zero_latency_us`].
     pub fn mark(&self) {
         let _ = self.ctrl.send(Control::Mark);
+    }
+
+    /// The instant the firmware clock (`t_us`) counts from (changes on `reset`); `None`
+    /// before the first tick.
+    pub fn boot_instant(&self) -> Option<Instant> {
+        self.shared.boot.lock().ok().and_then(|b| *b)
     }
 
     /// A copy of the counters.
@@ -473,6 +481,9 @@ impl Runner {
             }
         }
         self.stats.t_us = now_us;
+        if let Ok(mut b) = self.shared.boot.lock() {
+            *b = Some(self.boot);
+        }
         self.stats.firmware = self.firmware.stats();
         if let Ok(mut s) = self.shared.stats.lock() {
             *s = self.stats;
