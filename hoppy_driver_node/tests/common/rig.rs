@@ -8,6 +8,10 @@ use hoppy_driver_node::transport::SerialConnector;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
+/// Rigs in one test binary run one at a time: each is two 1 kHz loops with timing
+/// bounds, and the CI machine has 2 cores.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 /// The rig: a fake MCU behind a symlink, the driver connected to the symlink.
 pub struct Rig {
     pub mcu: FakeMcu,
@@ -15,6 +19,7 @@ pub struct Rig {
     pub clock: MonotonicClock,
     pub samples: Vec<SensorSample>,
     _dir: TempDir,
+    _serial: std::sync::MutexGuard<'static, ()>,
 }
 
 /// A temp dir removed on drop.
@@ -50,6 +55,7 @@ impl Rig {
     }
 
     pub fn with_params(tag: &str, f: impl FnOnce(&mut DriverParams)) -> Self {
+        let serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
         let dir = TempDir::new(tag);
         let link_path = dir.0.join("mcu");
         let mcu = FakeMcu::open(Some(&link_path)).unwrap();
@@ -67,6 +73,7 @@ impl Rig {
             clock: MonotonicClock::new(),
             samples: Vec::new(),
             _dir: dir,
+            _serial: serial,
         }
     }
 
