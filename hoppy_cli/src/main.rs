@@ -1,6 +1,7 @@
 //! `hoppy`: the user's entry points. One file per subcommand; only `main` maps results to exit
 //! codes.
 
+mod analyze;
 mod fake_mcu;
 mod launch;
 mod output;
@@ -30,6 +31,8 @@ enum Command {
     FakeMcu(fake_mcu::FakeMcuArgs),
     /// Run a launch file (sim, hardware, or a path) without ROS.
     Launch(launch::LaunchArgs),
+    /// Per-hop table, summary, figures and an animation from a recorded bag.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -47,6 +50,7 @@ fn main() -> std::process::ExitCode {
         Command::Record(args) => record::run(args),
         Command::FakeMcu(args) => fake_mcu::run(args),
         Command::Launch(args) => launch::run(args),
+        Command::Analyze(args) => analyze::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
