@@ -542,31 +542,55 @@ impl<const N: usize> FastChain<N> {
         }
     }
 
+    /// World kinematics only: the same per-joint step as the dynamics' forward pass, so the
+    /// results are the same bits. `JOINT_FRAMES`: also the joint frames' rotations.
+    #[inline(always)]
+    fn kinematics<const JOINT_FRAMES: bool>(&self, q: &SVector<f64, N>) -> FastFrames<N> {
+        let mut sc = [(0.0, 1.0); N];
+        for (out, q) in sc.iter_mut().zip(q.iter()) {
+            *out = q.sin_cos();
+        }
+        let zero = Vector3::zeros();
+        let mut out = FastFrames {
+            joint_rot: [Matrix3::zeros(); N],
+            rot: [Matrix3::zeros(); N],
+            pos: [zero; N],
+            axis: [zero; N],
+            point_body: None,
+            point: zero,
+        };
+        let mut r = Matrix3::identity();
+        let mut p = zero;
+        for (i, j) in self.joints.iter().enumerate() {
+            if JOINT_FRAMES {
+                out.joint_rot[i] = match &j.origin_rotation {
+                    None => r,
+                    Some(e) => r * e,
+                };
+            }
+            dispatch!(j, sc[i], |rot| {
+                let (ri, pi, zi) = fk_step(&rot, j, &r, &p);
+                out.rot[i] = ri;
+                out.pos[i] = pi;
+                out.axis[i] = zi;
+                r = ri;
+                p = pi;
+            });
+        }
+        match self.anchor {
+            Anchor::Root(world) => out.point = world,
+            Anchor::Body { body, offset } => {
+                out.point_body = Some(body);
+                out.point = out.rot[body] * offset + out.pos[body];
+            }
+        }
+        out
+    }
+
     /// Forward kinematics at `q` (rad, root to tip): one `sin_cos` per joint.
     #[inline]
     pub fn frames(&self, q: &SVector<f64, N>) -> FastFrames<N> {
-        let pass = self.forward::<true>(q, None);
-        let (point_body, point) = self.point_of(&pass);
-        let mut joint_rot = pass.rot;
-        for (i, j) in self.joints.iter().enumerate() {
-            let parent = if i == 0 {
-                Matrix3::identity()
-            } else {
-                pass.rot[i - 1]
-            };
-            joint_rot[i] = match &j.origin_rotation {
-                None => parent,
-                Some(e) => parent * e,
-            };
-        }
-        FastFrames {
-            joint_rot,
-            rot: pass.rot,
-            pos: pass.pos,
-            axis: pass.axis,
-            point_body,
-            point,
-        }
+        self.kinematics::<true>(q)
     }
 
     /// Everything at once: forward kinematics, `M(q)`, bias `C dq + G`, and the tracked point's
@@ -604,15 +628,13 @@ impl<const N: usize> FastChain<N> {
     /// Position of the tracked point, m.
     #[inline]
     pub fn point_position(&self, q: &SVector<f64, N>) -> Vector3<f64> {
-        self.point_of(&self.forward::<true>(q, None)).1
+        self.kinematics::<false>(q).point
     }
 
     /// Jacobian (3 x N) of the tracked point.
     #[inline]
     pub fn point_jacobian(&self, q: &SVector<f64, N>) -> SMatrix<f64, 3, N> {
-        let pass = self.forward::<true>(q, None);
-        let (body, p) = self.point_of(&pass);
-        jacobian(&pass.axis, &pass.pos, body, &p)
+        self.kinematics::<false>(q).point_jacobian()
     }
 
     /// Velocity `J dq` (m/s) and `dJ/dt dq` (m/s^2) of the tracked point.
