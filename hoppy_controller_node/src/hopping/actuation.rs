@@ -14,8 +14,8 @@ use nalgebra::Vector2;
 /// use hoppy_description::{Actuator, HoppyParams};
 /// let hip = HoppyParams::packaged()?.motor(Actuator::Hip);
 /// let (lo, hi) = torque_bounds(&hip, 0.0, false);
-/// // At rest: the 12 V stall torque, symmetric.
-/// assert!((hi - 12.0 * 0.0135 * 26.9 / 1.3).abs() < 1e-2 && (lo + hi).abs() < 1e-9);
+/// // At rest: the 12 V stall torque (3.35 N m), capped by the polygon's 3.3356, symmetric.
+/// assert!((hi - 3.3356).abs() < 1e-9 && (lo + hi).abs() < 1e-9);
 /// // Moving forward, back-EMF leaves less torque in the direction of motion.
 /// let (lo2, hi2) = torque_bounds(&hip, 5.0, false);
 /// assert!(hi2 < hi && lo2 <= lo + 1e-12);

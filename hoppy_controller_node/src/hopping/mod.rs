@@ -400,11 +400,12 @@ impl HoppingController {
                 acc: Vector2::zeros(),
             },
             // The switch is still closed after the stance ended: pull the foot up first
-            // (a constant `liftoff_retraction` above where it is), so the swing does not drag
-            // it along the ground.
+            // (a constant `liftoff_retraction` above where it is) and leave it free along y
+            // (target = where and how it moves), so the swing neither drags it along the
+            // ground nor brakes the robot through it.
             (None, _) => SwingPoint {
                 pos: Vector2::new(foot[0], foot[1] + p.liftoff_retraction),
-                vel: Vector2::zeros(),
+                vel: Vector2::new(foot_vel[0], 0.0),
                 acc: Vector2::zeros(),
             },
         };

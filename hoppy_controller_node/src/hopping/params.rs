@@ -52,8 +52,8 @@ pub struct HoppingParams {
     /// fraction of the hip's sink rate, so the stance force, not the impact, stops the fall.
     /// Default 1.
     pub retraction_vertical: f64,
-    /// How long past the predicted touchdown the foot keeps its matching velocity before it
-    /// holds still (s), [0, 0.2]. Default 0.03.
+    /// Time constant with which the foot's matching velocity decays when the touchdown comes
+    /// later than predicted (s), [0, 0.2]. Default 0.03.
     pub retraction_overrun: f64,
     /// Scale of the swing's inertial feed-forward, [0, 2]: the joint torques that give the
     /// swing trajectory's acceleration through the leg's inertia (with the rotors) and cancel
@@ -133,26 +133,26 @@ impl Default for HoppingParams {
     fn default() -> Self {
         Self {
             period: 1e-3,
-            kp_flight: 500.0,
-            kd_flight: 12.0,
-            raibert_gain: 0.07,
-            raibert_error_gain: 0.05,
-            foot_height: -0.18,
-            swing_lift: 0.0,
-            retraction: 1.0,
-            retraction_vertical: 1.0,
+            kp_flight: 1100.0,
+            kd_flight: 20.0,
+            raibert_gain: 0.065,
+            raibert_error_gain: 0.01,
+            foot_height: -0.20,
+            swing_lift: 0.008,
+            retraction: 0.7,
+            retraction_vertical: 0.5,
             retraction_overrun: 0.03,
-            swing_feedforward: 1.0,
+            swing_feedforward: 0.0,
             liftoff_retraction: 0.03,
             foot_offset: 0.0,
-            stance_time: 0.15,
-            vertical_peak: 80.0,
+            stance_time: 0.10,
+            vertical_peak: 95.0,
             vertical_profile: [0.0, 8.0 / 3.0, 0.0],
             horizontal_profile: [0.0, 8.0 / 3.0, 0.0],
             horizontal_peak_offset: 0.0,
-            horizontal_peak_per_speed: 10.0,
-            speed_gain: 4.0,
-            horizontal_peak_limit: 40.0,
+            horizontal_peak_per_speed: 30.0,
+            speed_gain: 7.0,
+            horizontal_peak_limit: 80.0,
             kp_stance: 0.03,
             kd_stance: 0.08,
             q_stance: [std::f64::consts::FRAC_PI_3, -std::f64::consts::FRAC_PI_2],
@@ -163,7 +163,7 @@ impl Default for HoppingParams {
             speed_ramp: 1.0,
             stance_speed_ratio: 1.0,
             max_leg_length: 0.245,
-            min_stance_time: 0.03,
+            min_stance_time: 0.05,
             min_flight_time: 0.03,
             rearm_time: 0.1,
         }

@@ -16,8 +16,9 @@ pub struct SwingPoint {
 
 /// The swing trajectory at `t` seconds after liftoff: a cubic Hermite from the liftoff state
 /// `(p0, v0)` to the touchdown state `(p1, v1)` over the predicted flight time `tf`, plus a
-/// clearance bump `lift * 16 h^2 (1-h)^2` in z (`h = t / tf`); past `tf` the foot keeps `v1`
-/// for `overrun` seconds, then holds still.
+/// clearance bump `lift * 16 h^2 (1-h)^2` in z (`h = t / tf`). Past `tf` (a late touchdown) the
+/// foot's velocity decays from `v1` with time constant `overrun`, so it settles smoothly at
+/// `p1 + v1 overrun` (the velocity stays continuous: no jerk on the leg).
 ///
 /// ```
 /// use hoppy_controller_node::hopping::swing;
@@ -28,11 +29,11 @@ pub struct SwingPoint {
 /// assert!((a.pos - p0).norm() < 1e-12 && (a.vel - v0).norm() < 1e-12);
 /// let b = swing(p0, v0, p1, v1, 0.12, 0.12, 0.03, 0.02);
 /// assert!((b.pos - p1).norm() < 1e-12 && (b.vel - v1).norm() < 1e-12);
-/// // Overrun: keeps moving at v1, then holds.
-/// let c = swing(p0, v0, p1, v1, 0.12, 0.13, 0.03, 0.02);
-/// assert!((c.pos - (p1 + v1 * 0.01)).norm() < 1e-12);
-/// let d = swing(p0, v0, p1, v1, 0.12, 0.5, 0.03, 0.02);
-/// assert!((d.pos - (p1 + v1 * 0.03)).norm() < 1e-12 && d.vel.norm() == 0.0);
+/// // Overrun: the velocity decays, the foot settles at p1 + v1 * overrun.
+/// let c = swing(p0, v0, p1, v1, 0.12, 0.15, 0.03, 0.02);
+/// assert!((c.vel - v1 * (-1.0f64).exp()).norm() < 1e-12);
+/// let d = swing(p0, v0, p1, v1, 0.12, 1.0, 0.03, 0.02);
+/// assert!((d.pos - (p1 + v1 * 0.03)).norm() < 1e-9 && d.vel.norm() < 1e-9);
 /// ```
 #[allow(clippy::too_many_arguments)]
 pub fn swing(
@@ -46,16 +47,18 @@ pub fn swing(
     lift: f64,
 ) -> SwingPoint {
     if tf <= 0.0 || t >= tf {
-        let over = (t - tf).max(0.0);
-        let (pos, vel) = if over < overrun {
-            (p1 + v1 * over, v1)
-        } else {
-            (p1 + v1 * overrun, Vector2::zeros())
-        };
+        if overrun <= 0.0 {
+            return SwingPoint {
+                pos: p1,
+                vel: Vector2::zeros(),
+                acc: Vector2::zeros(),
+            };
+        }
+        let decay = (-(t - tf).max(0.0) / overrun).exp();
         return SwingPoint {
-            pos,
-            vel,
-            acc: Vector2::zeros(),
+            pos: p1 + v1 * (overrun * (1.0 - decay)),
+            vel: v1 * decay,
+            acc: v1 * (-decay / overrun),
         };
     }
     let h = (t / tf).max(0.0);
@@ -94,13 +97,15 @@ mod tests {
         let (tf, lift) = (0.13, 0.015);
         let at = |t: f64| swing(p0, v0, p1, v1, tf, t, 0.03, lift);
         let h = 1e-6;
-        for k in 1..20 {
-            let t = tf * k as f64 / 20.0;
+        // Inside the flight and in the overrun (the acceleration jumps at tf itself).
+        for t in (1..20).chain(21..40).map(|k| tf * k as f64 / 20.0) {
             let num_v = (at(t + h).pos - at(t - h).pos) / (2.0 * h);
             let num_a = (at(t + h).vel - at(t - h).vel) / (2.0 * h);
             assert!((num_v - at(t).vel).norm() < 1e-6, "t {t}");
             assert!((num_a - at(t).acc).norm() < 1e-4, "t {t}");
         }
+        // The velocity is continuous through the predicted touchdown.
+        assert!((at(tf - h).vel - at(tf + h).vel).norm() < 1e-3);
         // The bump raises the middle and leaves the ends.
         let no_lift = swing(p0, v0, p1, v1, tf, tf / 2.0, 0.03, 0.0);
         assert!((at(tf / 2.0).pos[1] - no_lift.pos[1] - lift).abs() < 1e-12);

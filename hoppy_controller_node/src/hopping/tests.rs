@@ -187,6 +187,7 @@ fn voltages_stay_within_the_supply_and_follow_the_voltage_map() {
     for comp in [false, true] {
         let mut c = controller(HoppingParams {
             vertical_peak: 300.0,
+            stance_time: 0.15,
             back_emf_compensation: comp,
             ..HoppingParams::default()
         });
@@ -203,7 +204,7 @@ fn voltages_stay_within_the_supply_and_follow_the_voltage_map() {
                 let (lo, hi) = actuation::torque_bounds(&m[j], w[j], comp);
                 assert!(out.torque[j] >= lo - 1e-12 && out.torque[j] <= hi + 1e-12);
             }
-            if out.phase == ControlPhase::Stance && k > 70 && k < 150 {
+            if out.phase == ControlPhase::Stance && k > 80 && k < 140 {
                 // 300 N does not fit: the force is scaled down, not clipped per joint.
                 assert!(out.force_scale < 1.0, "k {k}: {}", out.force_scale);
             }

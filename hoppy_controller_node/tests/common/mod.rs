@@ -105,6 +105,24 @@ impl RunReport {
         Some(dist / time)
     }
 
+    /// Mean true forward speed (time-weighted) over the hops that end after `t` (s), and how
+    /// many there are.
+    pub fn mean_speed_after(&self, t: f64) -> (f64, usize) {
+        let tail: Vec<&Hop> = self.hops.iter().filter(|h| h.t_end > t).collect();
+        let dist: f64 = tail.iter().map(|h| h.speed * h.period).sum();
+        let time: f64 = tail.iter().map(|h| h.period).sum();
+        (if time > 0.0 { dist / time } else { 0.0 }, tail.len())
+    }
+
+    /// Lowest apex hip height over the hops that end after `t` (s).
+    pub fn min_apex_after(&self, t: f64) -> f64 {
+        self.hops
+            .iter()
+            .filter(|h| h.t_end > t)
+            .map(|h| h.apex)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// Largest relative deviation of single-hop speeds from `v` over the last `n` hops.
     pub fn worst_hop_error_last(&self, n: usize, v: f64) -> f64 {
         self.hops[self.hops.len().saturating_sub(n)..]
