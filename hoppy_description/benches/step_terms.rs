@@ -15,12 +15,16 @@
 //! | version | load avg | step_terms cpu | wall | mass_matrix cpu | bias cpu | coriolis_matrix cpu |
 //! |---|---|---|---|---|---|---|
 //! | 0.1.0 | 12.5-16.7 | 531 ns | 2.55 us | 329 ns | 402 ns | 1.03 us |
+//! | 0.1.0, fast kernel | 6-7 | 613 ns (generic path 748 ns, `FastChain::terms` 588 ns) | | 258 ns | 305 ns | 1.36 us |
+//!
+//! Thread-CPU time still varies up to 2x between runs on this shared machine (the other
+//! vCPU's load slows this one): compare within a row, e.g. generic / fast = 1.22 above.
 
 use std::hint::black_box;
 
 use criterion::measurement::{Measurement, ValueFormatter};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use hoppy_description::{HoppyModel, Q};
+use hoppy_description::{FastChain, HoppyModel, Q};
 use nalgebra::Vector3;
 
 /// CPU time of the calling thread, ns.
@@ -118,6 +122,18 @@ fn cpu(c: &mut Criterion<ThreadCpu>) {
     let (q, dq, pf) = state();
     c.bench_function("cpu/step_terms (M + bias + Jhc + dJhc dq)", |b| {
         b.iter(|| model.step_terms(black_box(&q), black_box(&dq), Some(black_box(&pf))))
+    });
+    c.bench_function("cpu/step_terms_generic (Chain path)", |b| {
+        b.iter(|| model.step_terms_generic(black_box(&q), black_box(&dq), Some(black_box(&pf))))
+    });
+    let fast = FastChain::new(
+        model.chain(),
+        &model.gravity_vector(),
+        model.toe_frame(),
+        &Vector3::zeros(),
+    );
+    c.bench_function("cpu/FastChain::terms (kernel alone)", |b| {
+        b.iter(|| fast.terms(black_box(&q), black_box(&dq)))
     });
     c.bench_function("cpu/mass_matrix (FK + CRBA)", |b| {
         b.iter(|| model.mass_matrix(black_box(&q)))
