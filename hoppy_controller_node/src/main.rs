@@ -1,58 +1,32 @@
-//! `hoppy_controller_node`: the hopping controller as a ROS 2 node.
+//! `hoppy_controller_node`: the hopping controller as a ROS 2 node (node name
+//! `hoppy_controller`).
 //!
-//! Subscribes `/joint_states`, `/contact` and `/cmd_speed`; publishes `/motor_voltage`, stamped
-//! with the joint state it answers (the simulator's lockstep key), and `/diagnostics`.
+//! Subscribes `/joint_states` (`sensor_msgs/JointState`), `/contact` (`hoppy_msgs/Contact`) and
+//! `/cmd_speed` (`std_msgs/Float64`); publishes `/motor_voltage` (`hoppy_msgs/MotorVoltage`,
+//! stamped with the joint state it answers: the simulator's lockstep key), `/diagnostics` at
+//! 1 Hz of the node clock and `/controller/fx_peak` (the regulated horizontal force peak, at
+//! every liftoff). Parameters mirror `HoppingParams` and can be set live; on SIGINT/SIGTERM the
+//! node publishes zero volts once and exits 0.
+
+mod adapter;
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use adapter::{ContactPairing, Gate, JointInput, NodeCounters, NodeParams, StampGate};
 use anyhow::{bail, Context, Result};
-use hoppy_controller_node::{ControllerInput, HoppingController, HoppingParams};
+use hoppy_controller_node::hopping::Transition;
+use hoppy_controller_node::{ControllerOutput, HoppingController, HoppingParams};
 use hoppy_description::HoppyModel;
-use hoppy_ros::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
+use hoppy_ros::msgs::diagnostic_msgs::DiagnosticArray;
 use hoppy_ros::msgs::sensor_msgs::JointState;
-use hoppy_ros::msgs::std_msgs::{Float64, Header};
+use hoppy_ros::msgs::std_msgs::Float64;
 use hoppy_ros::msgs::{Contact, MotorVoltage};
-use hoppy_ros::{qos, NodeBuilder, ParamDecl};
+use hoppy_ros::{qos, NodeBuilder, ParamDecl, ParamValue};
 
-const JOINTS: [&str; 4] = [
-    "boom_yaw_joint",
-    "boom_pitch_joint",
-    "hip_joint",
-    "knee_joint",
-];
-
-fn pick(js: &JointState, values: &[f64], name: &str) -> Option<f64> {
-    let i = js.name.iter().position(|n| n == name)?;
-    values.get(i).copied().filter(|v| v.is_finite())
-}
-
-fn input(js: &JointState, in_contact: bool) -> Option<ControllerInput> {
-    let t_ns = u64::try_from(js.header.stamp.to_nanos()).ok()?;
-    let q = |n| pick(js, &js.position, n);
-    let v = |n| pick(js, &js.velocity, n);
-    let q_leg = [q(JOINTS[2])?, q(JOINTS[3])?];
-    let q_gantry = match (q(JOINTS[0]), q(JOINTS[1])) {
-        (Some(a), Some(b)) => Some([a, b]),
-        _ => None,
-    };
-    let dq_leg = match (v(JOINTS[2]), v(JOINTS[3])) {
-        (Some(a), Some(b)) => Some([a, b]),
-        _ => None,
-    };
-    let dq_gantry = match (v(JOINTS[0]), v(JOINTS[1])) {
-        (Some(a), Some(b)) if q_gantry.is_some() => Some([a, b]),
-        _ => None,
-    };
-    Some(ControllerInput {
-        t_ns,
-        q_gantry,
-        q_leg,
-        dq_gantry,
-        dq_leg,
-        in_contact,
-    })
-}
+/// After the last (zero-volt) command, how long the process stays up so the reliable writer can
+/// deliver it before the participant goes away.
+const SHUTDOWN_LINGER: Duration = Duration::from_millis(200);
 
 fn main() -> std::process::ExitCode {
     match run() {
@@ -73,16 +47,19 @@ fn run() -> Result<()> {
         );
     }
     let mut node = builder.build().context("starting the node")?;
-    let defaults = HoppingParams::default();
-    let mut speed = node.declare_param(
-        ParamDecl::new("speed", defaults.speed_command)
-            .range(-3.0, 3.0, 0.0)
-            .description("commanded forward speed (m/s); also set by /cmd_speed"),
+    let mut params = NodeParams::declare(&node, &HoppingParams::default())
+        .context("declaring the parameters")?;
+    let contact_wait = node.declare_param(
+        ParamDecl::new("contact_wait", 0.005)
+            .range(0.0, 1.0, 0.0)
+            .description(
+                "how long a joint state waits for the /contact of its stamp before the latest \
+                 contact is used (s, wall clock)",
+            ),
     )?;
     let model = Arc::new(HoppyModel::packaged().context("the packaged model")?);
-    let mut params = defaults;
-    params.speed_command = speed.get();
-    let mut ctrl = HoppingController::new(model, params).context("controller parameters")?;
+    let mut ctrl =
+        HoppingController::new(model, params.current()).context("controller parameters")?;
     ctrl.start();
 
     let joints = node.subscription::<JointState>("/joint_states", qos::SENSOR_STREAM)?;
@@ -90,119 +67,120 @@ fn run() -> Result<()> {
     let cmd_speed = node.subscription::<Float64>("/cmd_speed", qos::DEFAULT)?;
     let volts_pub = node.publisher::<MotorVoltage>("/motor_voltage", qos::SENSOR_STREAM)?;
     let diag_pub = node.publisher::<DiagnosticArray>("/diagnostics", qos::DEFAULT)?;
+    let peak_pub = node.publisher::<Float64>("/controller/fx_peak", qos::DEFAULT)?;
+    let clock = node.clock();
+    tracing::info!(
+        speed = ctrl.params().speed_command,
+        "hoppy_controller running"
+    );
 
-    // Contact samples by stamp (they arrive on their own topic, in either order).
-    let mut contact_by_stamp: std::collections::VecDeque<(i64, bool)> = Default::default();
-    let mut latest_contact = false;
+    let mut input = JointInput::default();
+    let mut pairing = ContactPairing::default();
+    let mut gate = StampGate::default();
+    let mut counters = NodeCounters::default();
+    let mut last_out: Option<ControllerOutput> = None;
     let mut pending: Option<JointState> = None;
-    let mut last_t: Option<u64> = None;
-    let (mut processed, mut rejected) = (0u64, 0u64);
-    let mut last_diag = Instant::now();
+    let mut next_diag_ns = clock.now_nanos();
     while !node.shutdown_requested() {
-        if let Some(v) = speed.changed() {
-            if let Err(e) = ctrl.set_speed_command(v) {
-                tracing::warn!(%e, "speed rejected");
+        if params.changed() {
+            if let Err(e) = ctrl.set_params(params.current()) {
+                tracing::warn!(%e, "parameters not applied");
             }
         }
         while let Some(s) = cmd_speed.take()? {
-            if let Err(e) = ctrl.set_speed_command(s.data) {
-                tracing::warn!(%e, "/cmd_speed rejected");
+            // Through the parameter, so `ros2 param get speed` shows the live command and the
+            // same limits apply.
+            let r = node.set_params(&[("speed".into(), ParamValue::Double(s.data))]);
+            if let Some(bad) = r.iter().find(|r| !r.successful) {
+                tracing::warn!(speed = s.data, reason = %bad.reason, "/cmd_speed rejected");
             }
         }
         while let Some(c) = contacts.take()? {
-            latest_contact = c.in_contact;
-            contact_by_stamp.push_back((c.header.stamp.to_nanos(), c.in_contact));
-            if contact_by_stamp.len() > 64 {
-                contact_by_stamp.pop_front();
-            }
+            pairing.push(c.header.stamp.to_nanos(), c.in_contact);
         }
-        if pending.is_none() {
-            pending = joints.wait(Duration::from_millis(20))?;
+        let clock_now = clock.now_nanos();
+        if clock_now >= next_diag_ns {
+            next_diag_ns = clock_now + 1_000_000_000;
+            let d = adapter::diagnostics(clock.now(), last_out.as_ref(), ctrl.params(), &counters);
+            diag_pub.publish(d)?;
         }
-        let Some(js) = pending.take() else {
-            continue;
+        let js = match pending.take() {
+            Some(js) => js,
+            None => match joints.wait(Duration::from_millis(20))? {
+                Some(js) => js,
+                None => continue,
+            },
         };
         let stamp = js.header.stamp.to_nanos();
-        let paired = contact_by_stamp
-            .iter()
-            .find(|(t, _)| *t == stamp)
-            .map(|(_, c)| *c);
-        let in_contact = match paired {
-            Some(c) => c,
-            None => {
-                // Wait briefly for this stamp's contact; a newer joint state ends the wait.
-                let deadline = Instant::now() + Duration::from_millis(50);
-                let mut found = None;
-                while found.is_none() && Instant::now() < deadline {
-                    if let Some(c) = contacts.wait(Duration::from_millis(2))? {
-                        latest_contact = c.in_contact;
-                        let t = c.header.stamp.to_nanos();
-                        contact_by_stamp.push_back((t, c.in_contact));
-                        if t == stamp {
-                            found = Some(c.in_contact);
-                        }
-                    }
-                    if found.is_none() {
-                        if let Some(next) = joints.take()? {
-                            pending = Some(next);
-                            break;
-                        }
-                    }
-                }
-                found.unwrap_or(latest_contact)
+        match gate.classify(stamp) {
+            Gate::Stale => {
+                counters.stale += 1;
+                continue;
             }
-        };
-        let Some(inp) = input(&js, in_contact) else {
-            rejected += 1;
-            continue;
-        };
-        // The simulator may resend a step: answer each stamp once.
-        if last_t.is_some_and(|t| inp.t_ns <= t) {
-            continue;
+            Gate::Repeat(volts) => {
+                counters.repeated += 1;
+                volts_pub.publish(adapter::motor_voltage(js.header.stamp, volts))?;
+                continue;
+            }
+            Gate::New => {}
         }
-        last_t = Some(inp.t_ns);
-        let out = match ctrl.process(&inp) {
-            Ok(o) => o.volts,
-            Err(e) => {
-                rejected += 1;
-                tracing::warn!(%e, "input rejected: zero volts");
+        // The contact of this stamp: already here, or wait for it until the next joint state
+        // or the deadline.
+        let mut in_contact = pairing.for_stamp(stamp);
+        let deadline = Instant::now() + Duration::from_secs_f64(contact_wait.get());
+        while in_contact.is_none() && Instant::now() < deadline {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if let Some(c) = contacts.wait(left.min(Duration::from_millis(1)))? {
+                pairing.push(c.header.stamp.to_nanos(), c.in_contact);
+                in_contact = pairing.for_stamp(stamp);
+            }
+            if in_contact.is_none() {
+                if let Some(next) = joints.take()? {
+                    pending = Some(next);
+                    break;
+                }
+            }
+        }
+        let in_contact = in_contact.unwrap_or_else(|| {
+            counters.unpaired += 1;
+            pairing.latest()
+        });
+        pairing.forget_before(stamp);
+        let volts = match input.convert(&js, in_contact) {
+            Ok(inp) => match ctrl.process(&inp) {
+                Ok(out) => {
+                    if matches!(out.transition, Some(Transition::Liftoff { .. })) {
+                        peak_pub.publish(Float64 {
+                            data: out.horizontal_peak,
+                        })?;
+                    }
+                    last_out = Some(out);
+                    out.volts
+                }
+                Err(e) => {
+                    counters.rejected += 1;
+                    tracing::warn!(%e, "controller refused the sample: zero volts");
+                    [0.0; 2]
+                }
+            },
+            // Logged (rate-limited) by the check.
+            Err(_) => {
+                counters.rejected += 1;
                 [0.0; 2]
             }
         };
-        processed += 1;
-        volts_pub.publish(MotorVoltage {
-            header: Header::new(js.header.stamp.clone(), ""),
-            name: vec![JOINTS[2].into(), JOINTS[3].into()],
-            volts: out.to_vec(),
-        })?;
-        if last_diag.elapsed() > Duration::from_secs(1) {
-            last_diag = Instant::now();
-            let kv = |k: &str, v: String| KeyValue {
-                key: k.into(),
-                value: v,
-            };
-            diag_pub.publish(DiagnosticArray {
-                header: Header::new(js.header.stamp.clone(), ""),
-                status: vec![DiagnosticStatus {
-                    level: DiagnosticStatus::OK,
-                    name: "hoppy_controller".into(),
-                    message: format!("{:?}", ctrl.phase()),
-                    hardware_id: String::new(),
-                    values: vec![
-                        kv("processed", processed.to_string()),
-                        kv("rejected", rejected.to_string()),
-                        kv("speed_command", ctrl.params().speed_command.to_string()),
-                    ],
-                }],
-            })?;
-        }
+        counters.answered += 1;
+        gate.answered(stamp, volts);
+        volts_pub.publish(adapter::motor_voltage(js.header.stamp, volts))?;
     }
     // Leave the motors at zero volts.
-    let _ = ctrl.stop();
-    volts_pub.publish(MotorVoltage {
-        header: Header::new(node.clock().now(), ""),
-        name: vec![JOINTS[2].into(), JOINTS[3].into()],
-        volts: vec![0.0, 0.0],
-    })?;
+    ctrl.stop();
+    volts_pub.publish(adapter::motor_voltage(clock.now(), [0.0; 2]))?;
+    std::thread::sleep(SHUTDOWN_LINGER);
+    tracing::info!(
+        answered = counters.answered,
+        rejected = counters.rejected,
+        "hoppy_controller stopped"
+    );
     Ok(())
 }
