@@ -471,6 +471,9 @@ fn step_loop(
             || cfg.duration_ns.is_some_and(|d| t_ns >= d)
         {
             publish_diagnostics(io, &counters, stepper, wall_start)?;
+            // Give the reliable writers a moment to deliver the last hop summary before the
+            // participant goes away.
+            std::thread::sleep(Duration::from_millis(300));
             return Ok(());
         }
         let (m, event) = stepper.measurement();
