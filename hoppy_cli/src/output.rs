@@ -153,7 +153,7 @@ pub fn write_hops(
             writeln!(out)?;
             writeln!(
                 out,
-                "{} hops in {:.3} s simulated ({:.3} s wall, {:.0}x real time)",
+                "{} hops in {:.3} s simulated ({:.3} s wall, {:.1}x real time)",
                 s.hops_completed, s.sim_time_s, s.wall_time_s, s.real_time_factor
             )?;
             writeln!(out, "mean speed          {:8.3} m/s", s.mean_speed_mps)?;
