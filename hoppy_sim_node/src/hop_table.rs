@@ -183,3 +183,22 @@ impl Observer for HopObserver<'_> {
         }
     }
 }
+
+/// Observer collecting the period's events and the hop table, and passing everything on.
+pub(crate) struct HopRecorder<'m, 'x> {
+    pub(crate) hops: HopObserver<'m>,
+    pub(crate) events: Vec<Event>,
+    pub(crate) extra: &'x mut dyn Observer,
+}
+
+impl Observer for HopRecorder<'_, '_> {
+    fn on_step(&mut self, view: &mut StepView<'_>) {
+        self.hops.on_step(view);
+        self.extra.on_step(view);
+    }
+    fn on_event(&mut self, event: &Event, state: &SimState) {
+        self.events.push(*event);
+        self.hops.on_event(event, state);
+        self.extra.on_event(event, state);
+    }
+}

@@ -3,8 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{Engine, Event, Observer, StepView, StopReason};
-use crate::hop_table::{HopObserver, HopRecord, HopTracker};
+use crate::engine::{Engine, Event, Observer, StopReason};
+use crate::hop_table::{HopObserver, HopRecord, HopRecorder, HopTracker};
 use crate::integrator::Stats;
 use crate::plant::Command;
 use crate::state::{Phase, SimState, StateVector};
@@ -25,24 +25,6 @@ pub struct RunResult {
     pub stats: Stats,
 }
 
-struct Recorder<'m, 'o> {
-    hops: HopObserver<'m>,
-    events: Vec<Event>,
-    extra: &'o mut dyn Observer,
-}
-
-impl Observer for Recorder<'_, '_> {
-    fn on_step(&mut self, view: &mut StepView<'_>) {
-        self.hops.on_step(view);
-        self.extra.on_step(view);
-    }
-    fn on_event(&mut self, event: &Event, state: &SimState) {
-        self.events.push(*event);
-        self.hops.on_event(event, state);
-        self.extra.on_event(event, state);
-    }
-}
-
 /// Runs the engine's scenario with a control law evaluated at every evaluation of the dynamics
 /// (as the original simulator does), until its stop condition; `extra` sees the trajectory too.
 pub fn run_scenario<L>(
@@ -56,7 +38,7 @@ where
     let mut state = engine.initial_state();
     let model = engine.model_arc();
     let mut tracker = HopTracker::new(&model, &state);
-    let mut rec = Recorder {
+    let mut rec = HopRecorder {
         hops: HopObserver {
             model: &model,
             tracker: &mut tracker,

@@ -5,8 +5,8 @@
 //! noise generator advances once per period), the caller obtains a command for that
 //! measurement, and [`Stepper::step`] holds the command over the period.
 
-use crate::engine::{Engine, Event, Observer, StepView};
-use crate::hop_table::{HopObserver, HopRecord, HopTracker};
+use crate::engine::{Engine, Event, Observer};
+use crate::hop_table::{HopObserver, HopRecord, HopRecorder, HopTracker};
 use crate::plant::Command;
 use crate::sensors::{Measurement, SensorModel};
 use crate::state::SimState;
@@ -19,25 +19,6 @@ pub struct StepOutcome {
     pub events: Vec<Event>,
     /// Hops completed (liftoff) in this period.
     pub completed_hops: Vec<HopRecord>,
-}
-
-/// Observer collecting the period's events and the hop table, and passing everything on.
-struct PeriodObserver<'m, 'x> {
-    hops: HopObserver<'m>,
-    events: Vec<Event>,
-    extra: &'x mut dyn Observer,
-}
-
-impl Observer for PeriodObserver<'_, '_> {
-    fn on_step(&mut self, view: &mut StepView<'_>) {
-        self.hops.on_step(view);
-        self.extra.on_step(view);
-    }
-    fn on_event(&mut self, event: &Event, state: &SimState) {
-        self.events.push(*event);
-        self.hops.on_event(event, state);
-        self.extra.on_event(event, state);
-    }
 }
 
 /// Sensed contact transitions, as `/contact` reports them.
@@ -172,7 +153,7 @@ impl Stepper {
         let dt = t_next as f64 * 1e-9 - self.state.t;
         let model = self.engine.model_arc();
         let before = self.tracker.hops.len();
-        let mut obs = PeriodObserver {
+        let mut obs = HopRecorder {
             hops: HopObserver {
                 model: &model,
                 tracker: &mut self.tracker,
