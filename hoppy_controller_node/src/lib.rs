@@ -1,5 +1,4 @@
-//! HOPPY hopping controllers, free of ROS: the original simulator's reference controller and
-//! the paper's hardware controller, plus the ROS 2 node adapter in the binary.
+#![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
 pub mod bezier;
