@@ -47,11 +47,23 @@ fn build_harness(tag: &str, byte_type: Option<&str>) -> PathBuf {
 }
 
 fn run_harness(exe: &Path, input: &str) -> Vec<String> {
-    let mut child = Command::new(exe)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
+    // Another test thread forking while the compiler's output file was still open makes exec
+    // fail with ETXTBSY for a moment: retry a few times.
+    let mut tries = 0;
+    let mut child = loop {
+        match Command::new(exe)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+        {
+            Ok(c) => break c,
+            Err(e) if e.kind() == std::io::ErrorKind::ExecutableFileBusy && tries < 50 => {
+                tries += 1;
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            Err(e) => panic!("running the C harness {}: {e}", exe.display()),
+        }
+    };
     child
         .stdin
         .take()
