@@ -234,7 +234,10 @@ impl Engine {
         let mut fsal: Option<(StateVector, f64)> = None;
         let threshold = self.model.params().contact.liftoff_force;
         let ground = self.model.params().contact.ground_height;
-        while state.t < t_end {
+        // Spans shorter than this are rounding (e.g. a breakpoint a few ulps before a period
+        // boundary), not something to integrate.
+        const SLIVER: f64 = 1e-12;
+        while t_end - state.t > SLIVER {
             if hops_target.is_some_and(|h| state.liftoffs >= h) {
                 return Ok(StopReason::Hops);
             }
@@ -525,7 +528,7 @@ impl Engine {
         self.breakpoints
             .iter()
             .copied()
-            .find(|&b| b > t)
+            .find(|&b| b > t + 1e-12)
             .unwrap_or(f64::INFINITY)
     }
 
