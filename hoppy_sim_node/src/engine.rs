@@ -165,6 +165,36 @@ impl Engine {
         &self.scenario
     }
 
+    /// Adds a kick while running (e.g. a user's push from a live view), validated like the
+    /// scenario's own kicks. A kick at or before the current time of an impulse is ignored by
+    /// the integrator, so callers schedule it at the start of the next step.
+    pub fn add_kick(&mut self, kick: crate::scenario::Kick) -> Result<(), SimError> {
+        let mut scenario = self.scenario.clone();
+        scenario.kicks.push(kick);
+        scenario.validate()?;
+        self.breakpoints = scenario.breakpoints();
+        self.scenario = scenario;
+        Ok(())
+    }
+
+    /// Drops the kicks added by [`Self::add_kick`] that end before `t` (keeps the breakpoint
+    /// list short in long interactive runs). The scenario's own kicks are kept.
+    pub fn forget_kicks_before(&mut self, t: f64, keep_first: usize) {
+        let n = self.scenario.kicks.len();
+        let mut i = keep_first.min(n);
+        while i < self.scenario.kicks.len() {
+            let k = self.scenario.kicks[i];
+            if k.t + k.duration < t {
+                self.scenario.kicks.remove(i);
+            } else {
+                i += 1;
+            }
+        }
+        if self.scenario.kicks.len() != n {
+            self.breakpoints = self.scenario.breakpoints();
+        }
+    }
+
     /// Integrator work so far.
     pub fn stats(&self) -> crate::integrator::Stats {
         self.integrator.stats

@@ -44,6 +44,10 @@ pub struct Stepper {
     measured: Option<Measurement>,
     sensed_contact: bool,
     sensed_hops: u32,
+    /// The sensors as built, for [`Self::reset`] (same noise sequence after a reset).
+    sensors_at_start: SensorModel,
+    /// How many kicks the scenario itself has; later ones were added at run time.
+    scenario_kicks: usize,
 }
 
 impl Stepper {
@@ -57,10 +61,13 @@ impl Stepper {
         }
         let state = engine.initial_state();
         let tracker = HopTracker::new(engine.model(), &state);
+        let scenario_kicks = engine.scenario().kicks.len();
         Ok(Self {
             engine,
             state,
+            sensors_at_start: sensors.clone(),
             sensors,
+            scenario_kicks,
             period_ns,
             k: 0,
             held: Command::ZERO,
@@ -130,6 +137,36 @@ impl Stepper {
         };
         self.sensed_contact = m.in_contact;
         (m, ev)
+    }
+
+    /// Pushes the boom at the hip with `force` (N, world x, y, z) for `duration` seconds
+    /// starting at the current period (0: an impulse of `force` N s).
+    pub fn kick(&mut self, force: [f64; 3], duration: f64) -> Result<(), SimError> {
+        // Forget finished run-time kicks so that an interactive session stays cheap.
+        self.engine
+            .forget_kicks_before(self.state.t, self.scenario_kicks);
+        self.engine.add_kick(crate::scenario::Kick {
+            t: self.state.t,
+            duration,
+            force,
+        })
+    }
+
+    /// Puts the robot back at the scenario's start state, keeping the clock running (time never
+    /// goes backwards for ROS consumers). Hop counts, energy accumulators, sensors and the held
+    /// command start afresh; run-time kicks are dropped.
+    pub fn reset(&mut self) {
+        self.engine
+            .forget_kicks_before(f64::INFINITY, self.scenario_kicks);
+        let mut state = self.engine.initial_state();
+        state.t = self.state.t;
+        self.tracker = HopTracker::new(self.engine.model(), &state);
+        self.state = state;
+        self.sensors = self.sensors_at_start.clone();
+        self.held = Command::ZERO;
+        self.measured = None;
+        self.sensed_contact = false;
+        self.sensed_hops = 0;
     }
 
     /// Holds `cmd` over the current period and advances to the next. A non-finite command is
