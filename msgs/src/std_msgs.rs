@@ -28,6 +28,14 @@ ros_message! {
     }
 }
 
+ros_message! {
+    /// `std_msgs/msg/Bool`, used for `/sim/pause` and `/sim/reset`.
+    pub struct Bool = "std_msgs/msg/Bool" {
+        /// The value.
+        pub data: bool,
+    }
+}
+
 impl Header {
     /// A header with the given stamp and frame.
     pub fn new(stamp: Time, frame_id: impl Into<::std::string::String>) -> Header {

@@ -70,6 +70,7 @@ macro_rules! all_types {
             (std_msgs::Header::TYPE_NAME, $f::<std_msgs::Header>()),
             (std_msgs::String::TYPE_NAME, $f::<std_msgs::String>()),
             (std_msgs::Float64::TYPE_NAME, $f::<std_msgs::Float64>()),
+            (std_msgs::Bool::TYPE_NAME, $f::<std_msgs::Bool>()),
             (
                 sensor_msgs::JointState::TYPE_NAME,
                 $f::<sensor_msgs::JointState>(),
