@@ -3,6 +3,7 @@
 //! Publishes `/clock`, `/joint_states`, `/contact`, `/robot_description`, `/tf`, `/hop_summary`
 //! and `/diagnostics`; subscribes `/motor_voltage`. Standard `--ros-args`; parameters below.
 
+mod controls;
 mod node;
 
 fn main() -> std::process::ExitCode {

@@ -1,6 +1,7 @@
 //! The ROS adapter of the simulator: parameters, topics and the stepping loop around
 //! [`hoppy_sim_node::Stepper`].
 
+use std::collections::VecDeque;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -14,6 +15,7 @@ use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{self, Header};
 use hoppy_ros::msgs::tf2_msgs::TFMessage;
 use hoppy_ros::msgs::{Contact, HopSummary, MotorVoltage};
+use hoppy_ros::latency::LatencyHistogram;
 use hoppy_ros::validate::MotorVoltageCheck;
 use hoppy_ros::{qos, Node, NodeBuilder, ParamDecl, Publisher, Subscription};
 use hoppy_sim_node::{
@@ -22,7 +24,15 @@ use hoppy_sim_node::{
 };
 use nalgebra::{Rotation3, UnitQuaternion};
 
+use crate::controls::SimControls;
+
 const NODE_NAME: &str = "hoppy_sim";
+/// Lockstep, before the first command: how long a sample waits before it is sent again (the
+/// controller may not have matched the first sends; volatile writers do not replay them).
+const FIRST_COMMAND_RESEND: Duration = Duration::from_millis(20);
+/// After the last step: how long the reliable writers get to deliver the last hop summary
+/// and diagnostics before the participant goes away (cut short by a shutdown request).
+const FINAL_LINGER: Duration = Duration::from_millis(300);
 const ACTUATED: [&str; 2] = ["hip_joint", "knee_joint"];
 
 /// How the simulation advances.
@@ -43,6 +53,7 @@ struct Config {
     hops: Option<u32>,
     duration_ns: Option<u64>,
     tf_every: u64,
+    spin_wait: Duration,
 }
 
 struct Io {
@@ -59,11 +70,84 @@ struct Io {
 #[derive(Debug, Default)]
 struct Counters {
     steps: u64,
+    /// Lockstep: steps run with zero volts because no command came within the timeout.
+    /// Realtime: steps run without their own command (the previous one held).
     missed: u64,
+    /// Commands that arrived after their step had been run.
     late: u64,
     rejected: u64,
     overruns: u64,
     timeouts: u64,
+}
+
+/// How many published samples are remembered to match their command.
+const IN_FLIGHT_DEPTH: usize = 64;
+
+/// What the loop measures: counters, the command latency (wall time from publishing the
+/// sample of a step to receiving the command stamped for it) and the loop rate.
+struct LoopStats {
+    counters: Counters,
+    latency: LatencyHistogram,
+    /// Wall time and simulated time (ns) when the first command arrived: the rate is
+    /// measured from there, without the start-up and discovery.
+    first_command: Option<(Instant, u64)>,
+    /// Samples published and not answered yet: stamp (ns) and wall time of publishing.
+    in_flight: VecDeque<(u64, Instant)>,
+    /// When the last step was run (the rate stops there, not after the final linger).
+    stopped: Option<Instant>,
+    /// Boom radius (m), for the distance travelled.
+    boom_radius: f64,
+}
+
+impl LoopStats {
+    fn new(boom_radius: f64) -> Self {
+        Self {
+            boom_radius,
+            counters: Counters::default(),
+            latency: LatencyHistogram::for_control_loop(),
+            first_command: None,
+            in_flight: VecDeque::with_capacity(IN_FLIGHT_DEPTH),
+            stopped: None,
+        }
+    }
+
+    /// The sample stamped `t_ns` goes out now.
+    fn sent(&mut self, t_ns: u64, at: Instant) {
+        if self.in_flight.back().is_some_and(|(t, _)| *t == t_ns) {
+            return; // a resend: the latency counts from the first send
+        }
+        if self.in_flight.len() == IN_FLIGHT_DEPTH {
+            self.in_flight.pop_front();
+        }
+        self.in_flight.push_back((t_ns, at));
+    }
+
+    /// A valid command stamped `cmd_ns` arrived at `at`.
+    fn command(&mut self, cmd_ns: u64, at: Instant) {
+        if self.first_command.is_none() {
+            // The first answer waited for discovery: not a latency of the loop.
+            self.first_command = Some((at, cmd_ns));
+            self.in_flight.retain(|(t, _)| *t > cmd_ns);
+            return;
+        }
+        while let Some((t, sent)) = self.in_flight.front().copied() {
+            if t > cmd_ns {
+                break;
+            }
+            self.in_flight.pop_front();
+            if t == cmd_ns {
+                self.latency.record(at.saturating_duration_since(sent));
+            }
+        }
+    }
+
+    /// Simulated seconds per wall second since the first command (`None` before it).
+    fn loop_rate(&self, t_ns: u64) -> Option<f64> {
+        let (wall0, t0) = self.first_command?;
+        let end = self.stopped.unwrap_or_else(Instant::now);
+        let wall = end.saturating_duration_since(wall0).as_secs_f64();
+        (wall > 0.0).then(|| t_ns.saturating_sub(t0) as f64 * 1e-9 / wall)
+    }
 }
 
 /// The TF tree of the serial chain: each link relative to the previous one.
@@ -114,6 +198,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         hops: (p.hops > 0).then_some(p.hops as u32),
         duration_ns: (p.duration > 0.0).then(|| (p.duration * 1e9).round() as u64),
         tf_every: ((p.rate / p.tf_rate).round() as u64).max(1),
+        spin_wait: Duration::from_secs_f64(p.spin_wait),
     };
     let mut stepper = Stepper::new(engine, sensors, cfg.period_ns)?;
 
@@ -148,11 +233,37 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         "simulating HOPPY; waiting for commands on {}",
         io.commands.topic()
     );
-    let result = step_loop(&node, &io, &cfg, &mut stepper, &model, &tf_tree);
+    let mut controls = SimControls::new(&mut node)?;
+    let mut stats = LoopStats::new(model.boom_radius());
+    let result = step_loop(
+        &node,
+        &io,
+        &cfg,
+        &mut stepper,
+        &model,
+        &tf_tree,
+        &mut controls,
+        &mut stats,
+    );
     let s = stepper.state();
+    let c = &stats.counters;
+    let us = |d: Option<Duration>| d.map_or(f64::NAN, |d| d.as_secs_f64() * 1e6);
+    // One line with everything a benchmark needs (`key=value`, parsed by the loop benches).
     tracing::info!(
         t = s.t,
         hops = s.liftoffs,
+        steps = c.steps,
+        loop_rate = stats.loop_rate(stepper.t_ns()).unwrap_or(f64::NAN),
+        latency_n = stats.latency.count(),
+        latency_p50_us = us(stats.latency.percentile(0.5)),
+        latency_p99_us = us(stats.latency.percentile(0.99)),
+        latency_max_us = us(stats.latency.max()),
+        latency_over_1ms = stats.latency.count_above(Duration::from_millis(1)),
+        missed = c.missed,
+        late = c.late,
+        overruns = c.overruns,
+        timeouts = c.timeouts,
+        rejected = c.rejected,
         "simulation stopped ({})",
         match &result {
             Ok(()) => "done".to_string(),
@@ -178,6 +289,7 @@ struct NodeParams {
     duration: f64,
     publish_tf: bool,
     tf_rate: f64,
+    spin_wait: f64,
 }
 
 fn declare_params(node: &Node) -> Result<NodeParams> {
@@ -298,6 +410,14 @@ fn declare_params(node: &Node) -> Result<NodeParams> {
             )?
             .get(),
         tf_rate: f("tf_rate", 100.0, 1.0, 10000.0, "rate of /tf (Hz)")?,
+        spin_wait: f(
+            "spin_wait",
+            0.0,
+            0.0,
+            0.1,
+            "busy-poll (yielding) for a step's command up to this long before blocking: less \
+             latency for up to this much CPU per step (s, wall clock; 0: block at once)",
+        )?,
     })
 }
 
@@ -409,7 +529,7 @@ fn publish_step(io: &Io, model: &HoppyModel, tf: &TfTree, sample: &Sample) -> Re
 fn wait_lockstep(
     io: &Io,
     check: &mut MotorVoltageCheck,
-    counters: &mut Counters,
+    stats: &mut LoopStats,
     t_ns: u64,
     timeout: Duration,
     node: &Node,
@@ -431,15 +551,16 @@ fn wait_lockstep(
         match check.check(&mv, cmd_ns) {
             Ok(v) => {
                 if cmd_ns == t_ns as i64 {
+                    stats.command(t_ns, Instant::now());
                     return Ok(Some([v[0], v[1]]));
                 }
                 // A reply to an earlier step (e.g. one we resent): not this step's.
                 if cmd_ns < t_ns as i64 {
-                    counters.late += 1;
+                    stats.counters.late += 1;
                 }
             }
             Err(reason) => {
-                counters.rejected += 1;
+                stats.counters.rejected += 1;
                 tracing::warn!(%reason, "rejected motor voltage command");
             }
         }
@@ -453,27 +574,34 @@ fn step_loop(
     stepper: &mut Stepper,
     model: &HoppyModel,
     tf: &TfTree,
+    controls: &mut SimControls,
+    stats: &mut LoopStats,
 ) -> Result<()> {
     let vmax = model.motor(hoppy_description::Actuator::Hip).max_voltage;
     let mut check = MotorVoltageCheck::new(&ACTUATED, vmax * 1.0001);
-    let mut counters = Counters::default();
     let mut got_first_command = false;
     let mut last_cmd: Option<(u64, [f64; 2])> = None;
-    let wall_start = Instant::now();
+    let mut wall_start = Instant::now();
     let mut last_diag = Instant::now();
     let mut last_liftoff: Option<(f64, f64, f64)> = None;
     loop {
         if node.shutdown_requested() {
             return Ok(());
         }
+        // Kicks, resets and pauses (a pause shifts the wall-clock schedule).
+        wall_start += controls.before_step(node, stepper)?;
         let t_ns = stepper.t_ns();
         if cfg.hops.is_some_and(|h| stepper.state().liftoffs >= h)
             || cfg.duration_ns.is_some_and(|d| t_ns >= d)
         {
-            publish_diagnostics(io, &counters, stepper, wall_start)?;
+            stats.stopped = Some(Instant::now());
+            publish_diagnostics(io, stats, stepper, wall_start)?;
             // Give the reliable writers a moment to deliver the last hop summary before the
-            // participant goes away.
-            std::thread::sleep(Duration::from_millis(300));
+            // participant goes away; a supervisor that has everything interrupts it.
+            let linger = Instant::now();
+            while linger.elapsed() < FINAL_LINGER && !node.shutdown_requested() {
+                std::thread::sleep(Duration::from_millis(5));
+            }
             return Ok(());
         }
         let (m, event) = stepper.measurement();
@@ -485,6 +613,7 @@ fn step_loop(
             hop_index: stepper.sensed_hops(),
             with_tf: k % cfg.tf_every == 0,
         };
+        stats.sent(t_ns, Instant::now());
         publish_step(io, model, tf, &sample)?;
         // A resend repeats the sample, not its contact event or TF.
         sample.event = ContactEvent::None;
@@ -495,14 +624,12 @@ fn step_loop(
                 let mut v = None;
                 let mut tries = 0u32;
                 while v.is_none() && !node.shutdown_requested() {
-                    v = wait_lockstep(
-                        io,
-                        &mut check,
-                        &mut counters,
-                        t_ns,
-                        cfg.lockstep_timeout,
-                        node,
-                    )?;
+                    let timeout = if got_first_command {
+                        cfg.lockstep_timeout
+                    } else {
+                        FIRST_COMMAND_RESEND
+                    };
+                    v = wait_lockstep(io, &mut check, stats, t_ns, timeout, node)?;
                     if v.is_some() {
                         break;
                     }
@@ -510,7 +637,7 @@ fn step_loop(
                     if got_first_command && tries >= 2 {
                         break;
                     }
-                    if !got_first_command && tries % 10 == 1 {
+                    if !got_first_command && tries % 50 == 1 {
                         tracing::info!("waiting for a controller on {}", io.commands.topic());
                     }
                     // The reply may have been lost, or the controller not matched yet: resend.
@@ -518,12 +645,15 @@ fn step_loop(
                 }
                 match v {
                     Some(v) => {
-                        got_first_command = true;
+                        if !got_first_command {
+                            got_first_command = true;
+                            io.commands.set_spin(cfg.spin_wait);
+                        }
                         last_cmd = Some((t_ns, v));
                         v
                     }
                     None => {
-                        counters.missed += 1;
+                        stats.counters.missed += 1;
                         tracing::warn!(t_ns, "no command for this step: zero volts");
                         [0.0; 2]
                     }
@@ -531,6 +661,7 @@ fn step_loop(
             }
             Stepping::Realtime => {
                 let next_tick = wall_start + Duration::from_nanos((k + 1) * cfg.period_ns);
+                let mut answered = false;
                 loop {
                     let left = next_tick.saturating_duration_since(Instant::now());
                     if left.is_zero() {
@@ -542,19 +673,31 @@ fn step_loop(
                     let cmd_ns = mv.header.stamp.to_nanos();
                     match check.check(&mv, cmd_ns) {
                         Ok(v) => {
-                            if (cmd_ns as u64) < t_ns {
-                                counters.late += 1;
+                            let cmd_ns = cmd_ns.max(0) as u64;
+                            if cmd_ns < t_ns {
+                                stats.counters.late += 1;
                             }
-                            last_cmd = Some((cmd_ns.max(0) as u64, [v[0], v[1]]));
+                            if cmd_ns <= t_ns {
+                                stats.command(cmd_ns, Instant::now());
+                            }
+                            if !got_first_command {
+                                got_first_command = true;
+                                io.commands.set_spin(cfg.spin_wait);
+                            }
+                            answered |= cmd_ns == t_ns;
+                            last_cmd = Some((cmd_ns, [v[0], v[1]]));
                         }
                         Err(reason) => {
-                            counters.rejected += 1;
+                            stats.counters.rejected += 1;
                             tracing::warn!(%reason, "rejected motor voltage command");
                         }
                     }
                 }
+                if got_first_command && !answered {
+                    stats.counters.missed += 1;
+                }
                 if Instant::now() > next_tick + Duration::from_nanos(cfg.period_ns) {
-                    counters.overruns += 1;
+                    stats.counters.overruns += 1;
                 }
                 match last_cmd {
                     Some((stamp_ns, v))
@@ -564,7 +707,7 @@ fn step_loop(
                     }
                     _ => {
                         if last_cmd.is_some() {
-                            counters.timeouts += 1;
+                            stats.counters.timeouts += 1;
                         }
                         [0.0; 2]
                     }
@@ -572,7 +715,7 @@ fn step_loop(
             }
         };
         let outcome = stepper.step(Command::Voltage(volts))?;
-        counters.steps += 1;
+        stats.counters.steps += 1;
         for ev in &outcome.events {
             if let Event::Liftoff { t, .. } = ev {
                 tracing::debug!(t, "liftoff");
@@ -588,7 +731,7 @@ fn step_loop(
         }
         if last_diag.elapsed() >= Duration::from_secs(1) {
             last_diag = Instant::now();
-            publish_diagnostics(io, &counters, stepper, wall_start)?;
+            publish_diagnostics(io, stats, stepper, wall_start)?;
         }
     }
 }
@@ -627,10 +770,12 @@ fn hop_summary(
 
 fn publish_diagnostics(
     io: &Io,
-    c: &Counters,
+    stats: &LoopStats,
     stepper: &Stepper,
     wall_start: Instant,
 ) -> Result<()> {
+    let c = &stats.counters;
+    let us = |d: Option<Duration>| d.map_or("nan".to_string(), |d| (d.as_nanos() / 1000).to_string());
     let sim_t = stepper.state().t;
     let wall = wall_start.elapsed().as_secs_f64();
     let kv = |k: &str, v: String| KeyValue {
@@ -652,13 +797,29 @@ fn publish_diagnostics(
             values: vec![
                 kv("steps", c.steps.to_string()),
                 kv("hops", stepper.state().liftoffs.to_string()),
-                kv("sim_time_s", format!("{sim_t:.3}")),
+                kv("sim_time_s", format!("{sim_t:.9}")),
                 kv("real_time_factor", format!("{:.2}", sim_t / wall.max(1e-9))),
                 kv("missed_commands", c.missed.to_string()),
                 kv("late_commands", c.late.to_string()),
                 kv("rejected_commands", c.rejected.to_string()),
                 kv("command_timeouts", c.timeouts.to_string()),
                 kv("overruns", c.overruns.to_string()),
+                kv("finished", stats.stopped.is_some().to_string()),
+                // Boom arc from yaw zero: the mean speed is distance_m / sim_time_s.
+                kv(
+                    "distance_m",
+                    format!("{:.9}", stepper.state().q()[0] * stats.boom_radius),
+                ),
+                kv(
+                    "loop_rate",
+                    stats
+                        .loop_rate(stepper.t_ns())
+                        .map_or("nan".into(), |r| format!("{r:.2}")),
+                ),
+                kv("latency_samples", stats.latency.count().to_string()),
+                kv("latency_p50_us", us(stats.latency.percentile(0.5))),
+                kv("latency_p99_us", us(stats.latency.percentile(0.99))),
+                kv("latency_max_us", us(stats.latency.max())),
             ],
         }],
     })?;
