@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use hoppy_ros::msgs::sensor_msgs::JointState;
+use hoppy_ros::msgs::diagnostic_msgs::DiagnosticArray;
 use hoppy_ros::msgs::HopSummary;
 use hoppy_ros::{qos, NodeBuilder};
 use hoppy_sim_node::{FidelityMode, HopRecord};
@@ -164,6 +164,32 @@ fn tail(path: &Path, lines: usize) -> String {
     all[all.len().saturating_sub(lines)..].join("\n")
 }
 
+/// The simulator's stepping status, from its `/diagnostics`.
+#[derive(Debug, Clone, Copy, Default)]
+struct SimStatus {
+    sim_time_s: f64,
+    distance_m: f64,
+    finished: bool,
+}
+
+impl SimStatus {
+    /// The simulator's status in `d`, if `d` is the simulator's.
+    fn from_diagnostics(d: &DiagnosticArray) -> Option<SimStatus> {
+        let st = d.status.iter().find(|s| s.name == "hoppy_sim: stepping")?;
+        let get = |k: &str| {
+            st.values
+                .iter()
+                .find(|v| v.key == k)
+                .map(|v| v.value.as_str())
+        };
+        Some(SimStatus {
+            sim_time_s: get("sim_time_s")?.parse().ok()?,
+            distance_m: get("distance_m")?.parse().ok()?,
+            finished: get("finished") == Some("true"),
+        })
+    }
+}
+
 fn to_record(h: &HopSummary) -> HopRecord {
     let opt = |v: f64| v.is_finite().then_some(v);
     HopRecord {
@@ -207,18 +233,20 @@ pub fn run(args: RunArgs) -> Result<()> {
     let log_dir = std::env::temp_dir().join(format!("hoppy_run_{}", std::process::id()));
     std::fs::create_dir_all(&log_dir).context("creating the log directory")?;
 
-    // Our own node: hop summaries for the table, joint states for the distance, and the bag.
+    // Our own node: hop summaries for the table, the simulator's diagnostics for the distance
+    // and the end (not the 1 kHz topics: every extra reader costs the lockstep loop), and the
+    // bag.
     let monitor_args = vec![
         "hoppy_run".to_string(),
         "--ros-args".into(),
         "-p".into(),
         "use_sim_time:=true".into(),
     ];
-    let mut monitor = NodeBuilder::from_args(monitor_args.clone(), "hoppy_run_monitor")?
+    let mut monitor = NodeBuilder::from_args(["hoppy_run"], "hoppy_run_monitor")?
         .build()
         .context("starting the monitor node")?;
     let summaries = monitor.subscription::<HopSummary>("/hop_summary", qos::DEFAULT)?;
-    let joints = monitor.subscription::<JointState>("/joint_states", qos::SENSOR_DATA)?;
+    let diagnostics = monitor.subscription::<DiagnosticArray>("/diagnostics", qos::DEFAULT)?;
     let recorder = match &args.record {
         Some(dir) => {
             let node = NodeBuilder::from_args(monitor_args, "hoppy_run_recorder")?
@@ -260,8 +288,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let shutdown = monitor.shutdown();
     let wall = Instant::now();
     let mut table: Vec<HopRecord> = Vec::new();
-    let mut first_q1: Option<(f64, f64)> = None;
-    let mut last_q1: Option<(f64, f64)> = None;
+    let mut status: Option<SimStatus> = None;
     let mut failure: Option<String> = None;
     let mut energy = 0.0;
     loop {
@@ -271,12 +298,13 @@ pub fn run(args: RunArgs) -> Result<()> {
             }
             table.push(to_record(&h));
         }
-        while let Some(js) = joints.take()? {
-            if let Some(q1) = js.position.first() {
-                let t = js.header.stamp.to_secs_f64();
-                first_q1.get_or_insert((t, *q1));
-                last_q1 = Some((t, *q1));
+        while let Some(d) = diagnostics.take()? {
+            if let Some(s) = SimStatus::from_diagnostics(&d) {
+                status = Some(s);
             }
+        }
+        if complete(&table, hops, status) {
+            break;
         }
         if let Ok(Some(status)) = sim.child.try_wait() {
             if !status.success() {
@@ -311,14 +339,25 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    // Late summaries still in flight.
+    // Both nodes stop together (each lingers briefly to deliver its last messages).
+    interrupt(&mut sim);
+    interrupt(&mut ctrl);
+    // Late summaries still in flight (none when the run is complete).
     let settle = Instant::now();
-    while settle.elapsed() < Duration::from_millis(300) {
+    while failure.is_none()
+        && !complete(&table, hops, status)
+        && settle.elapsed() < Duration::from_millis(300)
+    {
         while let Some(h) = summaries.take()? {
             if h.electrical_energy.is_finite() {
                 energy += h.electrical_energy;
             }
             table.push(to_record(&h));
+        }
+        while let Some(d) = diagnostics.take()? {
+            if let Some(s) = SimStatus::from_diagnostics(&d) {
+                status = Some(s);
+            }
         }
         std::thread::sleep(Duration::from_millis(10));
     }
@@ -342,8 +381,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     table.sort_by_key(|h| h.hop);
     table.dedup_by_key(|h| h.hop);
-    let (sim_time, mean_speed) = match (first_q1, last_q1) {
-        (Some((t0, a)), Some((t1, b))) if t1 > t0 => (t1, (b - a) * boom_radius()? / (t1 - t0)),
+    // As the in-process run: distance along the boom over the simulated time.
+    let (sim_time, mean_speed) = match status {
+        Some(s) if s.sim_time_s > 0.0 => (s.sim_time_s, s.distance_m / s.sim_time_s),
         _ => (0.0, f64::NAN),
     };
     let n = table.len().max(1) as f64;
@@ -361,6 +401,15 @@ pub fn run(args: RunArgs) -> Result<()> {
     Ok(())
 }
 
-fn boom_radius() -> Result<f64> {
-    Ok(hoppy_description::HoppyModel::packaged()?.boom_radius())
+/// Whether everything a `--hops` run waits for has arrived: every hop summary and the
+/// simulator's final status. Duration runs end with the simulator process.
+fn complete(table: &[HopRecord], hops: Option<u32>, status: Option<SimStatus>) -> bool {
+    let Some(n) = hops else {
+        return false;
+    };
+    let finished = status.is_some_and(|s| s.finished);
+    let mut seen: Vec<u32> = table.iter().map(|h| h.hop).collect();
+    seen.sort_unstable();
+    seen.dedup();
+    finished && seen.len() >= n as usize
 }

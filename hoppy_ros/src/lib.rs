@@ -4,6 +4,7 @@
 pub mod args;
 pub mod clock;
 pub mod env;
+pub mod latency;
 pub mod error;
 pub mod logging;
 pub mod names;

@@ -347,6 +347,9 @@ impl<T: RosMessage> Subscription<T> {
     /// Makes [`Self::wait`] poll for up to `spin` before blocking: for a reply expected
     /// within tens of microseconds (lockstep loops, ping-pong) this saves the wake-up of the
     /// waiting thread, at the cost of a busy core for at most `spin` per wait. Default 0.
+    ///
+    /// The polling loop yields the core between two looks (`sched_yield`), so the DDS
+    /// threads that deliver the sample are not starved on a machine with few cores.
     pub fn set_spin(&self, spin: Duration) {
         let ns = u64::try_from(spin.as_nanos()).unwrap_or(u64::MAX);
         self.spin_ns.store(ns, Ordering::Relaxed);
@@ -362,7 +365,7 @@ impl<T: RosMessage> Subscription<T> {
                 if let Some(x) = self.take_with_info()? {
                     return Ok(Some(x));
                 }
-                std::hint::spin_loop();
+                std::thread::yield_now();
             }
         }
         let mut events = mio::Events::with_capacity(4);

@@ -7,6 +7,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use hoppy_description::HoppyModel;
+use hoppy_ros::latency::LatencyHistogram;
 use hoppy_ros::msgs::builtin_interfaces::Time;
 use hoppy_ros::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use hoppy_ros::msgs::geometry_msgs::{Quaternion, Transform, TransformStamped, Vector3};
@@ -15,7 +16,6 @@ use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{self, Header};
 use hoppy_ros::msgs::tf2_msgs::TFMessage;
 use hoppy_ros::msgs::{Contact, HopSummary, MotorVoltage};
-use hoppy_ros::latency::LatencyHistogram;
 use hoppy_ros::validate::MotorVoltageCheck;
 use hoppy_ros::{qos, Node, NodeBuilder, ParamDecl, Publisher, Subscription};
 use hoppy_sim_node::{
@@ -567,6 +567,8 @@ fn wait_lockstep(
     }
 }
 
+// The loop's whole context, passed explicitly (no hidden state).
+#[allow(clippy::too_many_arguments)]
 fn step_loop(
     node: &Node,
     io: &Io,
@@ -775,7 +777,8 @@ fn publish_diagnostics(
     wall_start: Instant,
 ) -> Result<()> {
     let c = &stats.counters;
-    let us = |d: Option<Duration>| d.map_or("nan".to_string(), |d| (d.as_nanos() / 1000).to_string());
+    let us =
+        |d: Option<Duration>| d.map_or("nan".to_string(), |d| (d.as_nanos() / 1000).to_string());
     let sim_t = stepper.state().t;
     let wall = wall_start.elapsed().as_secs_f64();
     let kv = |k: &str, v: String| KeyValue {

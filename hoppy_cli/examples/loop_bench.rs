@@ -1,0 +1,323 @@
+//! Closed-loop benchmark over DDS: `hoppy run` (simulator and controller as two processes)
+//! in lockstep, repeated, and in realtime at 1 kHz. Prints, per run and as medians:
+//!
+//! - lockstep: the loop rate (simulated s per wall s, from the first command to the last
+//!   step, as the simulator measures it), the end-to-end rate of `hoppy run` (start-up and
+//!   shutdown included), the round trip per step (p50/p99/max: publishing the sample of step
+//!   k until the command stamped k is received), and the CPU time of all processes per
+//!   simulated second;
+//! - realtime: command latency p50/p99/max, commands over 1 ms, missed/late/overruns.
+//!
+//! ```sh
+//! cargo build --release --bins --examples -p hoppy_cli -p hoppy_sim_node -p hoppy_controller_node
+//! target/release/examples/loop_bench lockstep --runs 5 --hops 20
+//! target/release/examples/loop_bench realtime --duration 60
+//! ```
+//!
+//! DDS traffic stays in a private network namespace: outside one, the bench re-runs itself
+//! under `unshare -rn` with loopback up (as `scripts/netns`). The binaries are taken from
+//! `HOPPY_BIN_DIR`, else from the directory above this example (`target/release`).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::{Parser, Subcommand};
+
+#[derive(Parser, Debug)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Lockstep runs of `hoppy run --hops N`.
+    Lockstep {
+        /// Number of runs (the medians are over these).
+        #[arg(long, default_value_t = 5)]
+        runs: usize,
+        /// Hops per run.
+        #[arg(long, default_value_t = 20)]
+        hops: u32,
+        /// Extra `--sim-param NAME:=VALUE` for the simulator (repeatable).
+        #[arg(long = "sim-param")]
+        sim_params: Vec<String>,
+        /// Extra `--controller-param NAME:=VALUE` for the controller (repeatable).
+        #[arg(long = "controller-param")]
+        controller_params: Vec<String>,
+    },
+    /// One realtime run at 1 kHz.
+    Realtime {
+        /// Simulated (= wall) seconds.
+        #[arg(long, default_value_t = 60.0)]
+        duration: f64,
+        /// Extra `--sim-param NAME:=VALUE` for the simulator (repeatable).
+        #[arg(long = "sim-param")]
+        sim_params: Vec<String>,
+        /// Extra `--controller-param NAME:=VALUE` for the controller (repeatable).
+        #[arg(long = "controller-param")]
+        controller_params: Vec<String>,
+    },
+}
+
+fn main() -> Result<()> {
+    if std::env::var("HOPPY_IN_NETNS").as_deref() != Ok("1") {
+        return reexec_in_netns();
+    }
+    let cli = Cli::parse();
+    let hoppy = bin_dir()?.join("hoppy");
+    for exe in ["hoppy", "hoppy_sim_node", "hoppy_controller_node"] {
+        let p = bin_dir()?.join(exe);
+        if !p.is_file() {
+            bail!(
+                "{} not found: cargo build --release --bins (or set HOPPY_BIN_DIR)",
+                p.display()
+            );
+        }
+    }
+    println!("{}", machine_line());
+    match cli.cmd {
+        Cmd::Lockstep {
+            runs,
+            hops,
+            sim_params,
+            controller_params,
+        } => lockstep(&hoppy, runs, hops, &sim_params, &controller_params),
+        Cmd::Realtime {
+            duration,
+            sim_params,
+            controller_params,
+        } => realtime(&hoppy, duration, &sim_params, &controller_params),
+    }
+}
+
+fn reexec_in_netns() -> Result<()> {
+    let me = std::env::current_exe().context("locating this bench")?;
+    let status = Command::new("unshare")
+        .args([
+            "-rn",
+            "sh",
+            "-c",
+            "ip link set lo up && HOPPY_IN_NETNS=1 exec \"$0\" \"$@\"",
+        ])
+        .arg(me)
+        .args(std::env::args().skip(1))
+        .status()
+        .context("running unshare -rn (a private network namespace)")?;
+    std::process::exit(status.code().unwrap_or(1));
+}
+
+fn bin_dir() -> Result<PathBuf> {
+    if let Some(d) = std::env::var_os("HOPPY_BIN_DIR") {
+        return Ok(PathBuf::from(d));
+    }
+    let exe = std::env::current_exe().context("locating this bench")?;
+    // target/release/examples/loop_bench -> target/release
+    exe.parent()
+        .and_then(|p| p.parent())
+        .map(PathBuf::from)
+        .context("no parent directory")
+}
+
+fn machine_line() -> String {
+    let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!(
+        "machine: {cores} cores, load average {}",
+        load.split_whitespace()
+            .take(3)
+            .collect::<Vec<_>>()
+            .join(" ")
+    )
+}
+
+/// CPU seconds (user + system) of the waited-for descendants of this process.
+fn children_cpu_s() -> f64 {
+    let stat = std::fs::read_to_string("/proc/self/stat").unwrap_or_default();
+    // Fields after the command name (which is in parentheses and may contain spaces).
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    // cutime and cstime are fields 16 and 17 of stat(5); f[0] is field 3.
+    let ticks = |i: usize| {
+        f.get(i - 3)
+            .and_then(|x| x.parse::<f64>().ok())
+            .unwrap_or(0.0)
+    };
+    // /proc reports these in USER_HZ, which is 100 on Linux.
+    (ticks(16) + ticks(17)) / 100.0
+}
+
+/// The `key=value` fields of the simulator's final log line.
+fn final_line(stderr: &str) -> Result<BTreeMap<String, String>> {
+    let line = stderr
+        .lines()
+        .rev()
+        .find(|l| l.contains("simulation stopped"))
+        .context("the simulator's final line is missing (is hoppy_sim_node up to date?)")?;
+    Ok(line
+        .split_whitespace()
+        .filter_map(|w| w.split_once('='))
+        .map(|(k, v)| (k.to_string(), v.to_string()))
+        .collect())
+}
+
+fn num(fields: &BTreeMap<String, String>, key: &str) -> f64 {
+    fields
+        .get(key)
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(f64::NAN)
+}
+
+struct Run {
+    fields: BTreeMap<String, String>,
+    cpu_s: f64,
+    wall_s: f64,
+}
+
+fn hoppy_run(hoppy: &PathBuf, args: &[String]) -> Result<Run> {
+    let cpu0 = children_cpu_s();
+    let t0 = Instant::now();
+    let out = Command::new(hoppy)
+        .arg("run")
+        .args(args)
+        .args(["--verbose", "--format", "json"])
+        .output()
+        .context("running hoppy run")?;
+    let wall_s = t0.elapsed().as_secs_f64();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() {
+        bail!("hoppy run {args:?} failed:\n{stderr}");
+    }
+    // The output must be the complete JSON document.
+    let _: serde_json::Value =
+        serde_json::from_slice(&out.stdout).context("hoppy run's JSON output")?;
+    Ok(Run {
+        fields: final_line(&stderr)?,
+        cpu_s: children_cpu_s() - cpu0,
+        wall_s,
+    })
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.retain(|x| x.is_finite());
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+fn extra(sim: &[String], ctrl: &[String]) -> Vec<String> {
+    let mut a = Vec::new();
+    for p in sim {
+        a.extend(["--sim-param".to_string(), p.clone()]);
+    }
+    for p in ctrl {
+        a.extend(["--controller-param".to_string(), p.clone()]);
+    }
+    a
+}
+
+fn lockstep(
+    hoppy: &PathBuf,
+    runs: usize,
+    hops: u32,
+    sim: &[String],
+    ctrl: &[String],
+) -> Result<()> {
+    let mut args = vec!["--hops".to_string(), hops.to_string()];
+    args.extend(extra(sim, ctrl));
+    println!(
+        "| run | sim s | loop rate (x real time) | hoppy run end to end (x) | round trip p50 / p99 / max (us) | CPU s per sim s |"
+    );
+    println!("|---|---|---|---|---|---|");
+    let (mut rates, mut e2e, mut p50, mut p99, mut cpu) = (vec![], vec![], vec![], vec![], vec![]);
+    for i in 0..runs {
+        let r = hoppy_run(hoppy, &args)?;
+        let sim_s = num(&r.fields, "t");
+        let rate = num(&r.fields, "loop_rate");
+        let end_to_end = sim_s / r.wall_s;
+        let cpu_per = r.cpu_s / sim_s;
+        println!(
+            "| {} | {sim_s:.3} | {rate:.2} | {end_to_end:.2} | {:.0} / {:.0} / {:.0} | {cpu_per:.3} |",
+            i + 1,
+            num(&r.fields, "latency_p50_us"),
+            num(&r.fields, "latency_p99_us"),
+            num(&r.fields, "latency_max_us"),
+        );
+        if num(&r.fields, "missed") > 0.0 {
+            println!("  (run {}: {} missed steps)", i + 1, r.fields["missed"]);
+        }
+        rates.push(rate);
+        e2e.push(end_to_end);
+        p50.push(num(&r.fields, "latency_p50_us"));
+        p99.push(num(&r.fields, "latency_p99_us"));
+        cpu.push(cpu_per);
+    }
+    let rate = median(rates);
+    println!(
+        "RESULT lockstep loop_rate_median={rate:.2}x end_to_end_median={:.2}x round_trip_p50_median={:.0}us \
+         round_trip_p99_median={:.0}us cpu_per_sim_s_median={:.3} us_per_step={:.0}",
+        median(e2e),
+        median(p50),
+        median(p99),
+        median(cpu),
+        1e3 / rate
+    );
+    Ok(())
+}
+
+fn realtime(hoppy: &PathBuf, duration: f64, sim: &[String], ctrl: &[String]) -> Result<()> {
+    let mut args = vec![
+        "--stepping".to_string(),
+        "realtime".into(),
+        "--duration".into(),
+        duration.to_string(),
+        "--timeout".into(),
+        (duration * 2.0 + 30.0).to_string(),
+    ];
+    args.extend(extra(sim, ctrl));
+    let r = hoppy_run(hoppy, &args)?;
+    let f = &r.fields;
+    println!(
+        "realtime 1 kHz, {:.1} s simulated, {} steps, {} hops, {:.1} s wall",
+        num(f, "t"),
+        f.get("steps").map_or("?", String::as_str),
+        f.get("hops").map_or("?", String::as_str),
+        r.wall_s
+    );
+    println!(
+        "command latency (sample k published -> command k received): n={} p50={:.0}us p99={:.0}us max={:.0}us, over 1 ms: {}",
+        f.get("latency_n").map_or("?", String::as_str),
+        num(f, "latency_p50_us"),
+        num(f, "latency_p99_us"),
+        num(f, "latency_max_us"),
+        f.get("latency_over_1ms").map_or("?", String::as_str),
+    );
+    println!(
+        "missed={} late={} overruns={} timeouts={} CPU {:.3} s per s",
+        f.get("missed").map_or("?", String::as_str),
+        f.get("late").map_or("?", String::as_str),
+        f.get("overruns").map_or("?", String::as_str),
+        f.get("timeouts").map_or("?", String::as_str),
+        r.cpu_s / num(f, "t"),
+    );
+    println!(
+        "RESULT realtime p50_us={:.0} p99_us={:.0} max_us={:.0} missed={} late={} overruns={}",
+        num(f, "latency_p50_us"),
+        num(f, "latency_p99_us"),
+        num(f, "latency_max_us"),
+        f.get("missed").map_or("?", String::as_str),
+        f.get("late").map_or("?", String::as_str),
+        f.get("overruns").map_or("?", String::as_str),
+    );
+    Ok(())
+}
