@@ -16,9 +16,9 @@ pub fn measure(
     state: &SimState,
     cmd: &Command,
 ) -> Measurement {
-    let plant = engine.plant();
     let ext = nalgebra::Vector3::from(engine.scenario().kick_force(state.t));
-    let ev = plant.evaluate(&state.y, &state.phase, cmd, &ext);
+    // At a period's start this is usually the engine's last evaluation already.
+    let ev = engine.evaluate(&state.y, &state.phase, cmd, &ext);
     let q = state.q();
     let dq = state.dq();
     sensors.measure(

@@ -7,7 +7,7 @@
 
 use std::sync::Arc;
 
-use hoppy_description::HoppyModel;
+use hoppy_description::{HoppyModel, StepTerms};
 use nalgebra::{Vector2, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
@@ -115,6 +115,43 @@ pub enum StopReason {
     Hops,
 }
 
+/// The last evaluation of the dynamics at the end of an accepted step, with everything it
+/// depends on. The same inputs again (the closed loop's sensor reading at the period's start)
+/// return it; the same state under another command (the next period's first stage) reuses its
+/// rigid-body terms. Either way the result is the same bits as evaluating afresh: only inputs
+/// that are bit-identical match.
+#[derive(Debug, Clone, Copy)]
+struct Memo {
+    y: StateVector,
+    foothold: Option<Vector3<f64>>,
+    terms: StepTerms,
+    cmd: Command,
+    ext: Vector3<f64>,
+    eval: Evaluation,
+}
+
+/// Bitwise equality (tells -0.0 from 0.0, never matches NaN payloads loosely).
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
+fn same_command(a: &Command, b: &Command) -> bool {
+    match (a, b) {
+        (Command::Torque(x), Command::Torque(y)) | (Command::Voltage(x), Command::Voltage(y)) => {
+            same_bits(x, y)
+        }
+        _ => false,
+    }
+}
+
+fn same_foothold(a: &Option<Vector3<f64>>, b: &Option<Vector3<f64>>) -> bool {
+    match (a, b) {
+        (None, None) => true,
+        (Some(x), Some(y)) => same_bits(x.as_slice(), y.as_slice()),
+        _ => false,
+    }
+}
+
 /// The simulator.
 #[derive(Debug, Clone)]
 pub struct Engine {
@@ -123,6 +160,7 @@ pub struct Engine {
     scenario: Scenario,
     integrator: Dopri5,
     breakpoints: Vec<f64>,
+    memo: Option<Memo>,
 }
 
 impl Engine {
@@ -142,7 +180,32 @@ impl Engine {
             scenario,
             integrator,
             breakpoints,
+            memo: None,
         })
+    }
+
+    /// The dynamics at `y` in `phase` under `cmd` with the external hip force `ext`, as
+    /// [`Plant::evaluate`] (same bits), reusing the engine's last evaluation at the end of a
+    /// step when the inputs are the same (all of them, or the state and phase only: then just
+    /// the command-dependent part is recomputed).
+    pub fn evaluate(
+        &self,
+        y: &StateVector,
+        phase: &Phase,
+        cmd: &Command,
+        ext: &Vector3<f64>,
+    ) -> Evaluation {
+        let plant = self.plant();
+        let foothold = phase.foothold();
+        match self.memo.as_ref().filter(|m| {
+            same_bits(m.y.as_slice(), y.as_slice()) && same_foothold(&m.foothold, &foothold)
+        }) {
+            Some(m) if same_command(&m.cmd, cmd) && same_bits(m.ext.as_slice(), ext.as_slice()) => {
+                m.eval
+            }
+            Some(m) => plant.evaluate_with(&m.terms, y, phase, cmd, ext),
+            None => plant.evaluate(y, phase, cmd, ext),
+        }
     }
 
     /// The model.
@@ -292,7 +355,7 @@ impl Engine {
                 None => {
                     let cmd = law(state.t, &state.y, &phase);
                     let ext = Vector3::from(scenario.kick_force(state.t));
-                    let ev = plant.evaluate(&state.y, &phase, &cmd, &ext);
+                    let ev = self.evaluate(&state.y, &phase, &cmd, &ext);
                     (ev.dy, event_value(&ev))
                 }
             };
@@ -325,12 +388,15 @@ impl Engine {
                 }
                 // The stance goes on: integrate it.
             }
-            let last = std::cell::Cell::new(None::<Evaluation>);
+            // The latest stage evaluation with its inputs (after the step: the one at (t1, y1)).
+            let last_stage =
+                std::cell::Cell::new(None::<(StepTerms, Command, Vector3<f64>, Evaluation)>);
             let mut rhs = |t: f64, y: &StateVector| -> StateVector {
                 let cmd = law(t, y, &phase);
                 let ext = Vector3::from(scenario.kick_force(t));
-                let ev = plant.evaluate(y, &phase, &cmd, &ext);
-                last.set(Some(ev));
+                let terms = plant.terms(y, &phase);
+                let ev = plant.evaluate_with(&terms, y, &phase, &cmd, &ext);
+                last_stage.set(Some((terms, cmd, ext, ev)));
                 ev.dy
             };
             self.integrator.h_next = state.h_next;
@@ -343,7 +409,8 @@ impl Engine {
                 })?;
             state.h_next = self.integrator.h_next;
             // The last evaluation of an accepted step is its FSAL stage at (t1, y1).
-            let g1 = last.get().map_or(f64::NAN, |e| event_value(&e));
+            let last = last_stage.get();
+            let g1 = last.map_or(f64::NAN, |e| event_value(&e.3));
             if just_lifted && phase == Phase::Flight {
                 // The toe leaves the ground at height zero: only a further descent is a
                 // touchdown (an immediate one if it goes straight back down).
@@ -383,8 +450,20 @@ impl Engine {
                 self.params.event_time_tol,
             );
             let t_valid = crossing.unwrap_or(step.t1);
+            // Without an event the step's last stage is the evaluation at (t1, y1): observers
+            // asking for the step's end get it without evaluating the dynamics again.
+            let end = if crossing.is_none() {
+                last.map(|l| l.3)
+            } else {
+                None
+            };
             {
                 let mut eval = |t: f64| {
+                    if t == step.t1 {
+                        if let Some(ev) = end {
+                            return (step.y1, ev);
+                        }
+                    }
                     let y = step.eval(t);
                     let cmd = law(t, &y, &phase);
                     let ext = Vector3::from(scenario.kick_force(t));
@@ -404,13 +483,23 @@ impl Engine {
                     state.t = step.t1;
                     state.y = step.y1;
                     fsal = Some((step.dy1, g1));
+                    if let Some((terms, cmd, ext, eval)) = last {
+                        self.memo = Some(Memo {
+                            y: step.y1,
+                            foothold: phase.foothold(),
+                            terms,
+                            cmd,
+                            ext,
+                            eval,
+                        });
+                    }
                     if let Phase::Stance {
                         pf,
                         t_touchdown,
                         armed: false,
                     } = phase
                     {
-                        let lift = last.get().and_then(|e| e.liftoff_force);
+                        let lift = end.and_then(|e| e.liftoff_force);
                         if lift.is_some_and(|f| f > threshold) {
                             state.phase = Phase::Stance {
                                 pf,
@@ -422,7 +511,7 @@ impl Engine {
                     }
                     if self.params.project_constraint {
                         if let Some(pf) = phase.foothold() {
-                            if project_onto_constraint(&plant, &mut state.y, &pf) {
+                            if project_onto_constraint(&plant, &mut state.y, &pf, end.as_ref()) {
                                 fsal = None;
                             }
                         }
@@ -643,7 +732,12 @@ pub fn constraint_residual(
     q: &Vector4<f64>,
     pf: &Vector3<f64>,
 ) -> Vector2<f64> {
-    let d = model.toe_position(q) - pf;
+    residual_of_toe(&model.toe_position(q), pf)
+}
+
+/// [`constraint_residual`] for a known toe position.
+fn residual_of_toe(toe: &Vector3<f64>, pf: &Vector3<f64>) -> Vector2<f64> {
+    let d = toe - pf;
     let (ey, ez) = contact_axes(pf);
     Vector2::new(ey.dot(&d), ez.dot(&d))
 }
@@ -662,12 +756,23 @@ const DRIFT_TOLERANCE: f64 = 1e-11;
 
 /// Projects a stance state onto the position and velocity constraints in the inertia metric
 /// (the smallest kinetic-energy change), removing integration drift. Returns true if it changed
-/// the state.
-fn project_onto_constraint(plant: &Plant<'_>, y: &mut StateVector, pf: &Vector3<f64>) -> bool {
+/// the state. `at_y`: an evaluation of the dynamics at exactly `y` in this stance, if there is
+/// one (its toe position and contact Jacobian are the same bits as computing them afresh).
+fn project_onto_constraint(
+    plant: &Plant<'_>,
+    y: &mut StateVector,
+    pf: &Vector3<f64>,
+    at_y: Option<&Evaluation>,
+) -> bool {
     let mut q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
     let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
-    let phi = constraint_residual(plant.model, &q, pf);
-    let jc = plant.model.contact_jacobian(&q, pf);
+    let (phi, jc) = match at_y.and_then(|e| e.contact_jacobian.map(|j| (e.toe, j))) {
+        Some((toe, jc)) => (residual_of_toe(&toe, pf), jc),
+        None => (
+            constraint_residual(plant.model, &q, pf),
+            plant.model.contact_jacobian(&q, pf),
+        ),
+    };
     if phi.amax() < DRIFT_TOLERANCE && (jc * dq).amax() < DRIFT_TOLERANCE {
         return false;
     }

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::engine::{Event, Observer, StepView};
 use crate::integrator::first_falling_crossing;
 use crate::state::{Phase, SimState};
+use hoppy_description::fast::FastChain;
 use hoppy_description::HoppyModel;
 
 /// Column names of the hop table, in order (CSV header).
@@ -68,18 +69,31 @@ pub struct HopTracker {
     current: Option<HopRecord>,
     /// Completed and in-progress hops, in order.
     pub hops: Vec<HopRecord>,
+    /// The model's fast kernel (same construction, so the same bits as
+    /// [`HoppyModel::hip_position`]): hip height and vertical rate from one kinematics pass.
+    fast: FastChain<4>,
+    /// Index of the hip joint (its frame origin is the hip axis point).
+    hip: usize,
 }
 
 impl HopTracker {
     /// A tracker for a run that starts at `state`.
     pub fn new(model: &HoppyModel, state: &SimState) -> Self {
         let hip = model.hip_position(&state.q());
+        let fast = FastChain::new(
+            model.chain(),
+            &model.gravity_vector(),
+            model.toe_frame(),
+            &nalgebra::Vector3::zeros(),
+        );
         Self {
             boom_radius: model.boom_radius(),
             grf_samples: 3,
             apex: hip.z,
             current: None,
             hops: Vec::new(),
+            fast,
+            hip: model.actuated_joints()[0],
         }
     }
 
@@ -92,10 +106,13 @@ impl HopTracker {
         t
     }
 
-    fn hip_z_and_rate(model: &HoppyModel, q: &Vector4<f64>, dq: &Vector4<f64>) -> (f64, f64) {
-        let z = model.hip_position(q).z;
-        let vz = (model.hip_jacobian(q) * dq).z;
-        (z, vz)
+    /// Height of the hip axis point and its vertical rate: one kinematics pass (the point is
+    /// carried by the body before the hip joint).
+    fn hip_z_and_rate(&self, q: &Vector4<f64>, dq: &Vector4<f64>) -> (f64, f64) {
+        let frames = self.fast.frames(q);
+        let hip = frames.joint_frame_pose(self.hip).translation;
+        let jac = frames.jacobian_of_point(self.hip.checked_sub(1), &hip);
+        (hip.z, (jac * dq).z)
     }
 }
 
@@ -113,29 +130,34 @@ impl Observer for HopObserver<'_> {
         let t1 = view.t_stop;
         match view.phase {
             Phase::Flight => {
-                let model = self.model;
+                let tr = &*self.tracker;
                 let at = |t: f64| {
                     let y = view.step.eval(t);
                     let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
                     let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
-                    HopTracker::hip_z_and_rate(model, &q, &dq)
+                    tr.hip_z_and_rate(&q, &dq)
                 };
                 let (z0, v0) = at(t0);
                 let (z1, _) = at(t1);
-                let tr = &mut *self.tracker;
-                tr.apex = tr.apex.max(z0).max(z1);
+                let mut apex = tr.apex.max(z0).max(z1);
                 // An interior maximum: the hip's vertical rate falls through zero.
                 if v0 > 0.0 {
                     if let Some(ta) = first_falling_crossing(|t| at(t).1, t0, t1, v0, 2, 1e-12) {
-                        tr.apex = tr.apex.max(at(ta).0);
+                        apex = apex.max(at(ta).0);
                     }
                 }
+                self.tracker.apex = apex;
             }
             Phase::Stance { .. } => {
                 let n = self.tracker.grf_samples;
                 let mut peak = f64::NEG_INFINITY;
                 for i in 1..=n + 1 {
-                    let t = t0 + (t1 - t0) * i as f64 / (n + 1) as f64;
+                    // The last sample is the step's end exactly (the engine has it already).
+                    let t = if i == n + 1 {
+                        t1
+                    } else {
+                        t0 + (t1 - t0) * i as f64 / (n + 1) as f64
+                    };
                     let (_, ev) = (view.eval)(t);
                     if let Some(f) = ev.grf {
                         peak = peak.max(f[1]);

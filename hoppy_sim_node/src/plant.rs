@@ -1,7 +1,7 @@
 //! The continuous dynamics of each phase: actuators, spring, friction, flight and stance
 //! (spec sections 2-4), evaluated for one state and one command.
 
-use hoppy_description::{Actuator, HoppyModel, Motor};
+use hoppy_description::{Actuator, HoppyModel, Motor, StepTerms};
 use nalgebra::{Matrix2, Matrix2x4, Matrix4, Vector2, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
@@ -57,6 +57,9 @@ pub struct Evaluation {
     pub actuators: ActuatorOutput,
     /// Toe position (world, m).
     pub toe: Vector3<f64>,
+    /// Contact constraint Jacobian `Jhc` (2x4) in stance (as
+    /// [`HoppyModel::contact_jacobian`], same bits).
+    pub contact_jacobian: Option<Matrix2x4<f64>>,
     /// The normal force that decides liftoff (N), in stance: with the unsaturated command in
     /// reference mode (as the original's event function; a negative applied force also counts
     /// as liftoff there), the applied one in physical mode.
@@ -179,10 +182,30 @@ impl<'a> Plant<'a> {
         cmd: &Command,
         ext: &Vector3<f64>,
     ) -> Evaluation {
+        self.evaluate_with(&self.terms(y, phase), y, phase, cmd, ext)
+    }
+
+    /// The rigid-body terms of the dynamics at `y` in `phase` (they depend on neither the
+    /// command nor the external force): the expensive part of [`Self::evaluate`].
+    pub fn terms(&self, y: &StateVector, phase: &Phase) -> StepTerms {
         let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
         let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
-        let pf = phase.foothold();
-        let terms = self.model.step_terms(&q, &dq, pf.as_ref());
+        self.model.step_terms(&q, &dq, phase.foothold().as_ref())
+    }
+
+    /// [`Self::evaluate`] with the rigid-body terms already known (from [`Self::terms`] at the
+    /// same `y` and `phase`; the result is then the same bits).
+    pub fn evaluate_with(
+        &self,
+        terms: &StepTerms,
+        y: &StateVector,
+        phase: &Phase,
+        cmd: &Command,
+        ext: &Vector3<f64>,
+    ) -> Evaluation {
+        let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
+        let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
+        debug_assert_eq!(terms.contact.is_some(), phase.in_contact());
         let act = self.actuate(cmd, [dq[2], dq[3]]);
         let (tau, power) = self.generalized_forces(&q, &dq, &act, ext);
         let rhs = tau - terms.bias;
@@ -222,6 +245,7 @@ impl<'a> Plant<'a> {
             grf,
             actuators: act,
             toe: terms.toe_position,
+            contact_jacobian: terms.contact.map(|c| c.jacobian),
             liftoff_force,
         }
     }

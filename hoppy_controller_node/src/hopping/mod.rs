@@ -103,6 +103,8 @@ pub struct HoppingController {
     swing_start: Option<(u64, Vector2<f64>, Vector2<f64>)>,
     // Vertical acceleration of the hip in flight (m/s^2, down positive), from the model.
     fall_acceleration: f64,
+    // The model's boom radius (m), computed once (it is a forward kinematics pass).
+    boom_radius: f64,
 }
 
 fn filter_for(p: &HoppingParams) -> Result<FilteredDerivative, ControlError> {
@@ -128,6 +130,7 @@ impl HoppingController {
             v_ref: 0.0,
             last_flight_torque: Vector2::zeros(),
             fall_acceleration,
+            boom_radius: model.boom_radius(),
             speed: SpeedEstimator::new(model.boom_radius()),
             model,
             velocity: [filter; 4],
@@ -185,7 +188,7 @@ impl HoppingController {
         for f in &mut self.velocity {
             f.reset();
         }
-        self.speed = SpeedEstimator::new(self.model.boom_radius());
+        self.speed = SpeedEstimator::new(self.boom_radius);
         self.regulator.reset();
         self.hops = 0;
         self.last_flight = None;
@@ -265,7 +268,7 @@ impl HoppingController {
                 self.swing_start = None;
                 // The foot was still planted: the hip moved opposite to the foot.
                 self.liftoff_vz = Some(match input.q_gantry {
-                    Some(_) => -self.model.boom_radius() * dq[1],
+                    Some(_) => -self.boom_radius * dq[1],
                     None => -foot_vel[1],
                 });
                 let yaw = input.q_gantry.map(|g| g[0]);
@@ -284,7 +287,7 @@ impl HoppingController {
         }
 
         let speed_now = match input.q_gantry {
-            Some(_) => -self.model.boom_radius() * dq[0],
+            Some(_) => -self.boom_radius * dq[0],
             None => self.speed.estimate().unwrap_or(0.0),
         };
         let since_liftoff = self
@@ -292,7 +295,7 @@ impl HoppingController {
             .t_liftoff_ns()
             .map_or(0.0, |lo| input.t_ns.saturating_sub(lo) as f64 * 1e-9);
         let sink_now = match input.q_gantry {
-            Some(_) => self.model.boom_radius() * dq[1],
+            Some(_) => self.boom_radius * dq[1],
             None => self.fall_acceleration * since_liftoff - self.liftoff_vz.unwrap_or(0.0),
         };
         let parts = match self.fsm.phase() {

@@ -71,6 +71,36 @@ impl<const N: usize> FastFrames<N> {
     pub fn point_jacobian(&self) -> SMatrix<f64, 3, N> {
         jacobian(&self.axis, &self.pos, self.point_body, &self.point)
     }
+
+    /// Linear Jacobian (3 x N) of any point `p` (root frame, m) fixed on body `body` (`None`:
+    /// the root): column `j` is `z_j x (p - o_j)` for `j <= body`, zero for the others. With
+    /// `p` the tracked point and its body this is [`Self::point_jacobian`], bit for bit.
+    ///
+    /// Panics if `body >= N`.
+    ///
+    /// # Examples
+    ///
+    /// ```
+    /// use hoppy_description::fast::FastChain;
+    /// use hoppy_description::{HoppyModel, Q};
+    ///
+    /// let model = HoppyModel::packaged()?;
+    /// let fast = FastChain::new(model.chain(), &model.gravity_vector(), model.toe_frame(),
+    ///     &nalgebra::Vector3::zeros());
+    /// let q = Q::new(0.3, -0.2, 1.0, -1.4);
+    /// let frames = fast.frames(&q);
+    /// // The hip axis point (joint 2's origin) is carried by the boom pitch body (1).
+    /// let hip = frames.joint_frame_pose(2).translation;
+    /// let j = frames.jacobian_of_point(Some(1), &hip);
+    /// assert!((j - model.hip_jacobian(&q)).abs().max() < 1e-12);
+    /// assert_eq!(frames.jacobian_of_point(fast.point_body(), &frames.point()),
+    ///     frames.point_jacobian());
+    /// # Ok::<(), hoppy_description::DescriptionError>(())
+    /// ```
+    #[inline]
+    pub fn jacobian_of_point(&self, body: Option<usize>, p: &Vector3<f64>) -> SMatrix<f64, 3, N> {
+        jacobian(&self.axis, &self.pos, body, p)
+    }
 }
 
 /// Column `j` is `z_j x (p - o_j)` for `j <= body`.

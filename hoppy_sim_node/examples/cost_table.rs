@@ -1,0 +1,227 @@
+//! Cost of the simulator: how wall time, right-hand-side evaluations and steps grow with the
+//! simulated time (5, 15, 50 hops) and the tolerance (rtol 1e-6 .. 1e-12), and the cost of the
+//! closed-loop stepping API at 1 kHz (hopping controller, and the engine alone replaying the
+//! same commands).
+//!
+//! ```text
+//! cargo run --release -p hoppy_sim_node --example cost_table            # the tables
+//! cargo run --release -p hoppy_sim_node --example cost_table -- 25      # best of 25 runs
+//! # one run only, for `valgrind --tool=callgrind` or `perf stat`:
+//! cargo run --release -p hoppy_sim_node --example cost_table -- once scenario
+//! cargo run --release -p hoppy_sim_node --example cost_table -- once closed
+//! cargo run --release -p hoppy_sim_node --example cost_table -- once replay
+//! ```
+//!
+//! Wall times are the best of N runs (the machine is shared); instruction counts from
+//! callgrind are the repeatable comparison.
+use std::sync::Arc;
+use std::time::Instant;
+
+use hoppy_controller_node::{ControllerInput, HoppingController, HoppingParams};
+use hoppy_controller_node::{ReferenceController, ReferenceGains};
+use hoppy_description::HoppyModel;
+use hoppy_sim_node::integrator::{Stats, Tolerances};
+use hoppy_sim_node::run::run_scenario;
+use hoppy_sim_node::state::StateVector;
+use hoppy_sim_node::{
+    Command, Engine, Measurement, Phase, Scenario, SensorModel, SensorParams, SimParams, Stepper,
+    StopCondition,
+};
+
+/// Simulated seconds of the closed-loop measurement.
+const CLOSED_LOOP_SECONDS: f64 = 5.0;
+
+fn reference_law(model: Arc<HoppyModel>) -> impl FnMut(f64, &StateVector, &Phase) -> Command {
+    let ctrl = ReferenceController::new(&model, ReferenceGains::default());
+    move |t, y, phase| {
+        let q = y.fixed_rows::<4>(0).into_owned();
+        let dq = y.fixed_rows::<4>(4).into_owned();
+        let td = match phase {
+            Phase::Stance { t_touchdown, .. } => Some(*t_touchdown),
+            Phase::Flight => None,
+        };
+        Command::Torque(ctrl.torque(&model, t, &q, &dq, td))
+    }
+}
+
+/// One headless run: (simulated s, wall s, integrator stats, completed hops).
+fn headless(model: &Arc<HoppyModel>, hops: u32, rtol: f64) -> (f64, f64, Stats, u32) {
+    let params = SimParams {
+        tolerances: Tolerances {
+            rtol,
+            atol: rtol * 1e-2,
+        },
+        ..SimParams::default()
+    };
+    let scenario = Scenario {
+        stop: StopCondition {
+            hops: Some(hops),
+            duration: None,
+        },
+        ..Scenario::default()
+    };
+    let mut engine = Engine::new(model.clone(), params, scenario).expect("engine");
+    let mut law = reference_law(model.clone());
+    let t = Instant::now();
+    let r = run_scenario(&mut engine, &mut law, &mut ()).expect("run");
+    let wall = t.elapsed().as_secs_f64();
+    (r.final_state.t, wall, r.stats, r.final_state.liftoffs)
+}
+
+fn stepper(model: &Arc<HoppyModel>) -> Stepper {
+    let scenario = Scenario {
+        stop: StopCondition {
+            hops: None,
+            duration: Some(CLOSED_LOOP_SECONDS),
+        },
+        ..Scenario::default()
+    };
+    let engine = Engine::new(model.clone(), SimParams::default(), scenario).expect("engine");
+    let sensors =
+        SensorModel::new(model, SensorParams::default(), 1e-3).expect("sensor parameters");
+    Stepper::new(engine, sensors, 1_000_000).expect("stepper")
+}
+
+fn input(m: &Measurement) -> ControllerInput {
+    ControllerInput {
+        t_ns: (m.t * 1e9).round() as u64,
+        q_gantry: Some([m.q[0], m.q[1]]),
+        q_leg: [m.q[2], m.q[3]],
+        dq_gantry: Some([m.dq[0], m.dq[1]]),
+        dq_leg: Some([m.dq[2], m.dq[3]]),
+        in_contact: m.in_contact,
+    }
+}
+
+/// The closed loop with the hopping controller at 1 kHz: (wall s, periods, stats, hops,
+/// commands sent).
+fn closed_loop(model: &Arc<HoppyModel>) -> (f64, u64, Stats, u32, Vec<Command>) {
+    let mut s = stepper(model);
+    let mut ctrl = HoppingController::new(model.clone(), HoppingParams::default()).expect("ctrl");
+    ctrl.start();
+    let mut cmds = Vec::with_capacity((CLOSED_LOOP_SECONDS * 1e3) as usize + 1);
+    let t = Instant::now();
+    while s.state().t < CLOSED_LOOP_SECONDS - 1e-12 {
+        let (m, _) = s.measurement();
+        let cmd = match ctrl.process(&input(&m)) {
+            Ok(out) => Command::Voltage(out.volts),
+            Err(_) => Command::ZERO,
+        };
+        cmds.push(cmd);
+        s.step(cmd).expect("step");
+    }
+    let wall = t.elapsed().as_secs_f64();
+    (
+        wall,
+        s.period_index(),
+        s.engine().stats(),
+        s.state().liftoffs,
+        cmds,
+    )
+}
+
+/// The engine alone: the stepper replaying recorded commands (same trajectory, no controller).
+fn replay(model: &Arc<HoppyModel>, cmds: &[Command]) -> (f64, Stats, u32) {
+    let mut s = stepper(model);
+    let t = Instant::now();
+    for cmd in cmds {
+        let _ = s.measurement();
+        s.step(*cmd).expect("step");
+    }
+    let wall = t.elapsed().as_secs_f64();
+    (wall, s.engine().stats(), s.state().liftoffs)
+}
+
+fn best<T>(n: usize, mut f: impl FnMut() -> (f64, T)) -> (f64, T) {
+    let mut out = f();
+    for _ in 1..n {
+        let r = f();
+        if r.0 < out.0 {
+            out = r;
+        }
+    }
+    out
+}
+
+fn main() {
+    let model = Arc::new(HoppyModel::packaged().expect("packaged model"));
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().map(String::as_str) == Some("once") {
+        match args.get(1).map(String::as_str) {
+            Some("closed") => {
+                let (wall, periods, stats, hops, _) = closed_loop(&model);
+                println!("closed loop: {periods} periods, {hops} hops, {wall:.4} s, {stats:?}");
+            }
+            Some("replay") => {
+                let (_, _, _, _, cmds) = closed_loop(&model);
+                let (wall, stats, hops) = replay(&model, &cmds);
+                println!("replay: {hops} hops, {wall:.4} s, {stats:?}");
+            }
+            _ => {
+                let (sim, wall, stats, hops) = headless(&model, 15, 1e-8);
+                println!("scenario: {hops} hops, {sim:.3} s sim, {wall:.4} s, {stats:?}");
+            }
+        }
+        return;
+    }
+    let n: usize = args.first().and_then(|a| a.parse().ok()).unwrap_or(15);
+    println!("Headless reference scenario (reference controller, reference mode), best of {n}:");
+    println!();
+    println!("| hops | rtol | simulated (s) | wall (ms) | x real time | RHS evals | accepted | rejected | RHS evals / sim s |");
+    println!("|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    let mut rows: Vec<(u32, f64)> = [5, 15, 50].iter().map(|&h| (h, 1e-8)).collect();
+    rows.extend(
+        [1e-6, 1e-7, 1e-9, 1e-10, 1e-11, 1e-12]
+            .iter()
+            .map(|&r| (15, r)),
+    );
+    for (hops, rtol) in rows {
+        let (wall, (sim, stats, done)) = best(n, || {
+            let (sim, wall, stats, done) = headless(&model, hops, rtol);
+            (wall, (sim, stats, done))
+        });
+        let note = if done < hops {
+            format!(" ({done} hops done)")
+        } else {
+            String::new()
+        };
+        println!(
+            "| {hops}{note} | {rtol:.0e} | {sim:.3} | {:.2} | {:.0} | {} | {} | {} | {:.0} |",
+            wall * 1e3,
+            sim / wall,
+            stats.rhs_evals,
+            stats.accepted,
+            stats.rejected,
+            stats.rhs_evals as f64 / sim
+        );
+    }
+    println!();
+    println!(
+        "Closed loop at 1 kHz, {CLOSED_LOOP_SECONDS} s simulated (Stepper, hopping controller, \
+         reference mode, ideal sensors), best of {n}:"
+    );
+    println!();
+    println!("| driver | wall (ms) | ns / period | x real time | RHS evals / period | steps / period | hops |");
+    println!("|---|---:|---:|---:|---:|---:|---:|");
+    let (wall, (periods, stats, hops, cmds)) = best(n, || {
+        let (wall, periods, stats, hops, cmds) = closed_loop(&model);
+        (wall, (periods, stats, hops, cmds))
+    });
+    let row = |name: &str, wall: f64, stats: Stats, hops: u32| {
+        let p = periods as f64;
+        println!(
+            "| {name} | {:.2} | {:.0} | {:.0} | {:.2} | {:.2} | {hops} |",
+            wall * 1e3,
+            wall * 1e9 / p,
+            p * 1e-3 / wall,
+            stats.rhs_evals as f64 / p,
+            (stats.accepted + stats.rejected) as f64 / p,
+        );
+    };
+    row("hopping controller + engine", wall, stats, hops);
+    let (wall, (stats, hops)) = best(n, || {
+        let (wall, stats, hops) = replay(&model, &cmds);
+        (wall, (stats, hops))
+    });
+    row("engine alone (replayed commands)", wall, stats, hops);
+}
