@@ -308,6 +308,26 @@ impl Engine {
         L: FnMut(f64, &StateVector, &Phase) -> Command,
         O: Observer + ?Sized,
     {
+        self.advance_inner(state, t_end, stop_at_hops, false, law, observer)
+    }
+
+    /// [`Self::advance`]; `held`: the law is a held command, so the next call (the next
+    /// period) starts at this call's last state under a new command, and the rigid-body terms
+    /// of the last stage are kept for it (copying them at every stage costs more than it saves
+    /// for a continuous law).
+    fn advance_inner<L, O>(
+        &mut self,
+        state: &mut SimState,
+        t_end: f64,
+        stop_at_hops: bool,
+        held: bool,
+        law: &mut L,
+        observer: &mut O,
+    ) -> Result<StopReason, SimError>
+    where
+        L: FnMut(f64, &StateVector, &Phase) -> Command,
+        O: Observer + ?Sized,
+    {
         if !t_end.is_finite() {
             return Err(SimError::BadParameter {
                 name: "t_end",
@@ -389,14 +409,19 @@ impl Engine {
                 // The stance goes on: integrate it.
             }
             // The latest stage evaluation with its inputs (after the step: the one at (t1, y1)).
-            let last_stage =
-                std::cell::Cell::new(None::<(StepTerms, Command, Vector3<f64>, Evaluation)>);
+            let mut last_stage: Option<(Command, Vector3<f64>, Evaluation)> = None;
+            let mut last_terms: Option<StepTerms> = None;
             let mut rhs = |t: f64, y: &StateVector| -> StateVector {
                 let cmd = law(t, y, &phase);
                 let ext = Vector3::from(scenario.kick_force(t));
-                let terms = plant.terms(y, &phase);
-                let ev = plant.evaluate_with(&terms, y, &phase, &cmd, &ext);
-                last_stage.set(Some((terms, cmd, ext, ev)));
+                let ev = if held {
+                    let terms = plant.terms(y, &phase);
+                    last_terms = Some(terms);
+                    plant.evaluate_with(&terms, y, &phase, &cmd, &ext)
+                } else {
+                    plant.evaluate(y, &phase, &cmd, &ext)
+                };
+                last_stage = Some((cmd, ext, ev));
                 ev.dy
             };
             self.integrator.h_next = state.h_next;
@@ -409,8 +434,8 @@ impl Engine {
                 })?;
             state.h_next = self.integrator.h_next;
             // The last evaluation of an accepted step is its FSAL stage at (t1, y1).
-            let last = last_stage.get();
-            let g1 = last.map_or(f64::NAN, |e| event_value(&e.3));
+            let last = last_stage;
+            let g1 = last.map_or(f64::NAN, |e| event_value(&e.2));
             if just_lifted && phase == Phase::Flight {
                 // The toe leaves the ground at height zero: only a further descent is a
                 // touchdown (an immediate one if it goes straight back down).
@@ -453,7 +478,7 @@ impl Engine {
             // Without an event the step's last stage is the evaluation at (t1, y1): observers
             // asking for the step's end get it without evaluating the dynamics again.
             let end = if crossing.is_none() {
-                last.map(|l| l.3)
+                last.map(|l| l.2)
             } else {
                 None
             };
@@ -483,7 +508,7 @@ impl Engine {
                     state.t = step.t1;
                     state.y = step.y1;
                     fsal = Some((step.dy1, g1));
-                    if let Some((terms, cmd, ext, eval)) = last {
+                    if let (Some(terms), Some((cmd, ext, eval))) = (last_terms, last) {
                         self.memo = Some(Memo {
                             y: step.y1,
                             foothold: phase.foothold(),
@@ -637,7 +662,7 @@ impl Engine {
             });
         }
         let t_end = state.t + dt;
-        self.advance(state, t_end, false, &mut |_, _, _| cmd, observer)?;
+        self.advance_inner(state, t_end, false, true, &mut |_, _, _| cmd, observer)?;
         // Land exactly on the period boundary despite rounding in the sum.
         state.t = t_end;
         Ok(())
