@@ -53,6 +53,10 @@ pub struct RunArgs {
     /// Extra `--ros-args` parameters for the simulator, `name:=value` (repeatable).
     #[arg(long = "sim-param", value_name = "NAME:=VALUE")]
     pub sim_params: Vec<String>,
+    /// Do not start a controller: use one started elsewhere (e.g. `hoppy_controller_node` on
+    /// another host, both with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`).
+    #[arg(long, conflicts_with = "controller_params")]
+    pub external_controller: bool,
 }
 
 /// Where the node executables are: `HOPPY_BIN_DIR`, or next to this binary.
@@ -229,7 +233,11 @@ pub fn run(args: RunArgs) -> Result<()> {
         std::env::set_var("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST");
     }
     let sim_exe = executable("hoppy_sim_node")?;
-    let ctrl_exe = executable("hoppy_controller_node")?;
+    let ctrl_exe = if args.external_controller {
+        None
+    } else {
+        Some(executable("hoppy_controller_node")?)
+    };
     let log_dir = std::env::temp_dir().join(format!("hoppy_run_{}", std::process::id()));
     std::fs::create_dir_all(&log_dir).context("creating the log directory")?;
 
@@ -277,13 +285,16 @@ pub fn run(args: RunArgs) -> Result<()> {
     ctrl_params.extend(args.controller_params.iter().cloned());
 
     // Controller first, so the simulator's first step finds it.
-    let mut ctrl = spawn_node(
-        "controller",
-        &ctrl_exe,
-        &ctrl_params,
-        &log_dir,
-        args.verbose,
-    )?;
+    let mut ctrl = match &ctrl_exe {
+        Some(exe) => Some(spawn_node(
+            "controller",
+            exe,
+            &ctrl_params,
+            &log_dir,
+            args.verbose,
+        )?),
+        None => None,
+    };
     let mut sim = spawn_node("sim", &sim_exe, &sim_params, &log_dir, args.verbose)?;
     let shutdown = monitor.shutdown();
     let wall = Instant::now();
@@ -316,13 +327,15 @@ pub fn run(args: RunArgs) -> Result<()> {
             }
             break;
         }
-        if let Ok(Some(status)) = ctrl.child.try_wait() {
-            failure = Some(format!(
-                "the controller exited early with {status}; its log ({}):\n{}",
-                ctrl.log.display(),
-                tail(&ctrl.log, 20)
-            ));
-            break;
+        if let Some(ctrl) = &mut ctrl {
+            if let Ok(Some(status)) = ctrl.child.try_wait() {
+                failure = Some(format!(
+                    "the controller exited early with {status}; its log ({}):\n{}",
+                    ctrl.log.display(),
+                    tail(&ctrl.log, 20)
+                ));
+                break;
+            }
         }
         if shutdown.is_requested() {
             failure = Some("interrupted".into());
@@ -330,10 +343,11 @@ pub fn run(args: RunArgs) -> Result<()> {
         }
         if wall.elapsed().as_secs_f64() > args.timeout {
             failure = Some(format!(
-                "no result after {} s (see {} and {})",
+                "no result after {} s (see {}{})",
                 args.timeout,
                 sim.log.display(),
-                ctrl.log.display()
+                ctrl.as_ref()
+                    .map_or(String::new(), |c| format!(" and {}", c.log.display()))
             ));
             break;
         }
@@ -341,7 +355,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     // Both nodes stop together (each lingers briefly to deliver its last messages).
     interrupt(&mut sim);
-    interrupt(&mut ctrl);
+    if let Some(ctrl) = &mut ctrl {
+        interrupt(ctrl);
+    }
     // Late summaries still in flight (none when the run is complete).
     let settle = Instant::now();
     while failure.is_none()
@@ -362,7 +378,9 @@ pub fn run(args: RunArgs) -> Result<()> {
         std::thread::sleep(Duration::from_millis(10));
     }
     let _ = stop(&mut sim, Duration::from_secs(3));
-    let ctrl_status = stop(&mut ctrl, Duration::from_secs(3));
+    let ctrl_status = ctrl
+        .as_mut()
+        .and_then(|c| stop(c, Duration::from_secs(3)).map(|s| (c.name, s)));
     let recorded = match recorder {
         Some(r) => {
             let dir = r.dir.clone();
@@ -374,9 +392,9 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(f) = failure {
         bail!("{f}");
     }
-    if let Some(s) = ctrl_status {
+    if let Some((name, s)) = ctrl_status {
         if !s.success() && s.code().is_some() {
-            tracing::warn!(name = ctrl.name, %s, "controller exit status");
+            tracing::warn!(name, %s, "controller exit status");
         }
     }
     table.sort_by_key(|h| h.hop);

@@ -3,6 +3,7 @@
 
 pub mod args;
 pub mod clock;
+mod deadline;
 pub mod env;
 pub mod latency;
 pub mod error;

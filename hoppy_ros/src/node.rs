@@ -15,6 +15,7 @@ use ros2_client::{MessageInfo, Name, NodeName, NodeOptions, QosProfile, ServiceM
 
 use crate::args::{ParamSource, RosArgs};
 use crate::clock::Clock;
+use crate::deadline::DeadlineTimer;
 use crate::env::RosEnv;
 use crate::names::NodeNames;
 use crate::param_value::{ParamKind, ParamValue};
@@ -298,12 +299,15 @@ pub struct Subscription<T: RosMessage> {
     inner: ros2_client::Subscription<T>,
     topic: String,
     poll: Mutex<mio::Poll>,
+    /// Wakes the poll at the deadline to the microsecond (mio rounds to milliseconds).
+    timer: Option<DeadlineTimer>,
     received: AtomicU64,
     errors: AtomicU64,
     spin_ns: AtomicU64,
 }
 
 const SUB_TOKEN: mio::Token = mio::Token(0);
+const TIMER_TOKEN: mio::Token = mio::Token(1);
 
 impl<T: RosMessage> Subscription<T> {
     /// Takes the next sample, if one is waiting (never blocks).
@@ -339,7 +343,8 @@ impl<T: RosMessage> Subscription<T> {
     }
 
     /// Waits up to `timeout` for a sample (blocking on the DDS reader's event, no polling
-    /// loop). Returns `Ok(None)` on timeout.
+    /// loop). Returns `Ok(None)` on timeout, at the deadline to within the scheduler's
+    /// wake-up latency (a timerfd, not the poll's whole-millisecond timeout).
     pub fn wait(&self, timeout: Duration) -> Result<Option<T>> {
         Ok(self.wait_with_info(timeout)?.map(|(m, _)| m))
     }
@@ -377,9 +382,19 @@ impl<T: RosMessage> Subscription<T> {
             if left.is_zero() {
                 return Ok(None);
             }
+            if let Some(t) = &self.timer {
+                // Without it a sub-millisecond wait sleeps a whole millisecond.
+                let _ = t.arm(left);
+            }
             let mut poll = self.poll.lock().unwrap_or_else(|e| e.into_inner());
             match poll.poll(&mut events, Some(left)) {
-                Ok(()) => {}
+                Ok(()) => {
+                    if let Some(t) = &self.timer {
+                        if events.iter().any(|e| e.token() == TIMER_TOKEN) {
+                            t.clear();
+                        }
+                    }
+                }
                 Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
                 Err(e) => {
                     return Err(RosError::Io {
@@ -568,10 +583,22 @@ impl Node {
         poll.registry()
             .register(&mut inner, SUB_TOKEN, mio::Interest::READABLE)
             .map_err(io)?;
+        // Without a timerfd (never on Linux) waits fall back to millisecond precision.
+        let timer = DeadlineTimer::new().ok().filter(|t| {
+            let fd = t.raw_fd();
+            poll.registry()
+                .register(
+                    &mut mio::unix::SourceFd(&fd),
+                    TIMER_TOKEN,
+                    mio::Interest::READABLE,
+                )
+                .is_ok()
+        });
         Ok(Subscription {
             inner,
             topic: name.to_string(),
             poll: Mutex::new(poll),
+            timer,
             received: AtomicU64::new(0),
             errors: AtomicU64::new(0),
             spin_ns: AtomicU64::new(0),

@@ -1,0 +1,191 @@
+//! Simulator and controller on two "hosts": two network namespaces joined by a veth pair, each
+//! its own process tree, discovery with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET` (multicast over
+//! the veth). In lockstep the hop table must be identical, digit for digit, to the in-process
+//! loop (and so to the one-host `hoppy run`), and the loop rate across the veth is printed.
+//!
+//! Host A (the test's own network namespace) runs `hoppy run --external-controller` (the
+//! simulator and the monitor); host B (a child network namespace made with `unshare -n`) runs
+//! `hoppy_controller_node`. Outside a private namespace the whole procedure runs inside
+//! `scripts/netns` (a user + network namespace, where we hold CAP_NET_ADMIN). The test skips,
+//! saying why, only when that capability is missing: no `ip` or `unshare` command, or the
+//! kernel refuses a veth pair.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Host A's and host B's addresses on the veth link.
+const ADDR_A: &str = "10.231.7.1/24";
+const ADDR_B: &str = "10.231.7.2/24";
+
+/// The procedure, run by bash inside one user + network namespace. Arguments: the `hoppy`
+/// binary, the directory of the node binaries, an output directory. Prints `SKIP: reason`
+/// and exits 0 when the namespace cannot make a veth pair.
+const SCRIPT: &str = r#"
+set -euo pipefail
+HOPPY=$1; BIN=$2; OUT=$3
+for c in ip unshare; do
+  command -v $c >/dev/null || { echo "SKIP: no \`$c\` command"; exit 0; }
+done
+ip link set lo up
+if ! ip link add hoppy_a type veth peer name hoppy_b 2>"$OUT/veth.err"; then
+  echo "SKIP: cannot create a veth pair here: $(cat "$OUT/veth.err")"; exit 0
+fi
+# Host B: its own network namespace; it waits for its end of the link, then runs the controller.
+unshare -n bash -c '
+  set -e
+  for i in $(seq 1 400); do ip link show hoppy_b >/dev/null 2>&1 && break; sleep 0.025; done
+  ip link set lo up
+  ip addr add '"$ADDR_B"' dev hoppy_b
+  ip link set hoppy_b up
+  ip route add 224.0.0.0/4 dev hoppy_b
+  export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
+  exec "$0" --ros-args -p speed:=1.0' "$BIN/hoppy_controller_node" >"$OUT/controller.log" 2>&1 &
+REMOTE=$!
+trap 'kill -INT $REMOTE 2>/dev/null || true' EXIT
+# Wait until the child is in its own namespace, then hand it its end of the link.
+SELF_NS=$(readlink /proc/self/ns/net)
+for i in $(seq 1 400); do
+  [ "$(readlink /proc/$REMOTE/ns/net 2>/dev/null)" != "$SELF_NS" ] && break; sleep 0.025
+done
+ip link set hoppy_b netns $REMOTE
+ip addr add '"$ADDR_A"' dev hoppy_a
+ip link set hoppy_a up
+ip route add 224.0.0.0/4 dev hoppy_a
+echo "host A: $(ip -brief addr show hoppy_a)" >"$OUT/hosts.txt"
+ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET "$HOPPY" run --external-controller --hops 6 --format csv \
+  --timeout 120 --verbose >"$OUT/run.csv" 2>"$OUT/run.err"
+kill -INT $REMOTE
+wait $REMOTE || true
+trap - EXIT
+echo DONE
+"#;
+
+fn hoppy_exe() -> &'static str {
+    env!("CARGO_BIN_EXE_hoppy")
+}
+
+/// Where `hoppy run` finds the node binaries: as `hoppy run` itself looks.
+fn bin_dir() -> PathBuf {
+    std::env::var_os("HOPPY_BIN_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            Path::new(hoppy_exe())
+                .parent()
+                .map(Path::to_path_buf)
+                .unwrap_or_default()
+        })
+}
+
+fn in_netns(program: &str, args: &[&str]) -> Command {
+    if std::env::var("HOPPY_IN_NETNS").as_deref() == Ok("1") {
+        let mut c = Command::new(program);
+        c.args(args);
+        c
+    } else {
+        let netns = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/netns");
+        let mut c = Command::new(netns);
+        c.arg(program).args(args);
+        c
+    }
+}
+
+fn field(line: &str, key: &str) -> Option<f64> {
+    line.split_whitespace()
+        .filter_map(|w| w.split_once('='))
+        .find(|(k, _)| *k == key)
+        .and_then(|(_, v)| v.parse().ok())
+}
+
+#[test]
+fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
+    let ctrl = bin_dir().join("hoppy_controller_node");
+    assert!(
+        ctrl.is_file() && bin_dir().join("hoppy_sim_node").is_file(),
+        "the node binaries are not in {} (cargo build --release --bins, or set HOPPY_BIN_DIR)",
+        bin_dir().display()
+    );
+    let out = std::env::temp_dir().join(format!("hoppy_two_host_{}", std::process::id()));
+    std::fs::create_dir_all(&out).expect("output directory");
+    let script = SCRIPT
+        .replace("'\"$ADDR_B\"'", ADDR_B)
+        .replace("'\"$ADDR_A\"'", ADDR_A);
+    let bin = bin_dir();
+    let result = in_netns(
+        "bash",
+        &[
+            "-c",
+            &script,
+            "two_host",
+            hoppy_exe(),
+            bin.to_str().expect("utf-8 path"),
+            out.to_str().expect("utf-8 path"),
+        ],
+    )
+    .output()
+    .expect("running bash");
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    let read = |name: &str| std::fs::read_to_string(out.join(name)).unwrap_or_default();
+    if let Some(reason) = stdout.lines().find_map(|l| l.strip_prefix("SKIP: ")) {
+        eprintln!("two_host: skipped: {reason}");
+        return;
+    }
+    assert!(
+        result.status.success() && stdout.contains("DONE"),
+        "two-host run failed ({}):\n{stdout}\n{}\n--- hoppy run:\n{}\n--- controller (host B):\n{}",
+        result.status,
+        String::from_utf8_lossy(&result.stderr),
+        read("run.err"),
+        read("controller.log")
+    );
+    let over_veth = read("run.csv");
+    let in_process = Command::new(hoppy_exe())
+        .args([
+            "sim",
+            "--controller",
+            "hopping",
+            "--hops",
+            "6",
+            "--format",
+            "csv",
+        ])
+        .output()
+        .expect("hoppy sim");
+    assert!(in_process.status.success());
+    let in_process = String::from_utf8(in_process.stdout).expect("utf-8");
+    assert_eq!(
+        over_veth.lines().count(),
+        7,
+        "header and 6 hops expected:\n{over_veth}\n{}",
+        read("run.err")
+    );
+    assert_eq!(
+        over_veth, in_process,
+        "lockstep across hosts must be deterministic"
+    );
+    let run_err = read("run.err");
+    let last = run_err
+        .lines()
+        .rev()
+        .find(|l| l.contains("simulation stopped"))
+        .unwrap_or_default();
+    // The controller really was on the other host: it answered every step there.
+    let log = read("controller.log");
+    let answered = log
+        .lines()
+        .find(|l| l.contains("hoppy_controller stopped"))
+        .and_then(|l| field(l, "answered"));
+    let steps = field(last, "steps");
+    assert!(
+        steps.is_some() && answered >= steps,
+        "host B answered {answered:?} of {steps:?} steps:\n{log}"
+    );
+    let rate = field(last, "loop_rate").unwrap_or(f64::NAN);
+    assert_eq!(field(last, "missed"), Some(0.0), "{last}");
+    eprintln!(
+        "two_host: {}; lockstep across the veth: loop rate {rate:.2}x real time, round trip p50 {:.0} us, p99 {:.0} us",
+        read("hosts.txt").trim(),
+        field(last, "latency_p50_us").unwrap_or(f64::NAN),
+        field(last, "latency_p99_us").unwrap_or(f64::NAN),
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
