@@ -87,6 +87,11 @@ struct NodeProcess {
     name: &'static str,
     child: Child,
     log: PathBuf,
+    /// The threads forwarding its stdout and stderr (joined once it exits, so its last
+    /// lines are written before we go on).
+    forwarders: Vec<std::thread::JoinHandle<()>>,
+    /// SIGINT sent (a second one makes a node exit at once, skipping its last messages).
+    interrupted: bool,
 }
 
 fn spawn_node(
@@ -114,6 +119,7 @@ fn spawn_node(
     // Forward the output: to our stderr with a prefix when verbose, to the log file always.
     let file =
         std::fs::File::create(&log).with_context(|| format!("creating {}", log.display()))?;
+    let mut forwarders = Vec::new();
     for stream in [
         child
             .stdout
@@ -128,7 +134,7 @@ fn spawn_node(
     .flatten()
     {
         let mut file = file.try_clone().context("log file")?;
-        std::thread::spawn(move || {
+        forwarders.push(std::thread::spawn(move || {
             use std::io::Write;
             for line in BufReader::new(stream).lines().map_while(Result::ok) {
                 let _ = writeln!(file, "{line}");
@@ -136,17 +142,36 @@ fn spawn_node(
                     eprintln!("[{name}] {line}");
                 }
             }
-        });
+        }));
     }
-    Ok(NodeProcess { name, child, log })
+    Ok(NodeProcess {
+        name,
+        child,
+        log,
+        forwarders,
+        interrupted: false,
+    })
 }
 
+/// Asks the node to stop (once).
 fn interrupt(p: &mut NodeProcess) {
+    if std::mem::replace(&mut p.interrupted, true) {
+        return;
+    }
     let pid = nix::unistd::Pid::from_raw(p.child.id() as i32);
     let _ = nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGINT);
 }
 
 fn stop(p: &mut NodeProcess, grace: Duration) -> Option<std::process::ExitStatus> {
+    let status = stop_child(p, grace);
+    // The child is gone, so its pipes are closed: the forwarders finish their last lines.
+    for f in p.forwarders.drain(..) {
+        let _ = f.join();
+    }
+    status
+}
+
+fn stop_child(p: &mut NodeProcess, grace: Duration) -> Option<std::process::ExitStatus> {
     if let Ok(Some(s)) = p.child.try_wait() {
         return Some(s);
     }
@@ -156,7 +181,7 @@ fn stop(p: &mut NodeProcess, grace: Duration) -> Option<std::process::ExitStatus
         if let Ok(Some(s)) = p.child.try_wait() {
             return Some(s);
         }
-        std::thread::sleep(Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(5));
     }
     let _ = p.child.kill();
     p.child.wait().ok()
