@@ -669,6 +669,12 @@ fn step_loop(
                     if left.is_zero() {
                         break;
                     }
+                    if answered {
+                        // This step's command is here: sleep to the tick (no spinning; later
+                        // arrivals are taken at the next step).
+                        std::thread::sleep(left);
+                        break;
+                    }
                     let Some(mv) = io.commands.wait(left)? else {
                         break;
                     };
@@ -687,7 +693,11 @@ fn step_loop(
                                 io.commands.set_spin(cfg.spin_wait);
                             }
                             answered |= cmd_ns == t_ns;
-                            last_cmd = Some((cmd_ns, [v[0], v[1]]));
+                            // Hold the newest command; a late one for an earlier step must
+                            // not replace it.
+                            if last_cmd.is_none_or(|(s, _)| cmd_ns >= s) {
+                                last_cmd = Some((cmd_ns, [v[0], v[1]]));
+                            }
                         }
                         Err(reason) => {
                             stats.counters.rejected += 1;
