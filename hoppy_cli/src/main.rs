@@ -8,6 +8,7 @@ mod output;
 mod record;
 mod run;
 mod sim;
+mod view;
 
 use clap::{Parser, Subcommand};
 
@@ -33,6 +34,8 @@ enum Command {
     Launch(launch::LaunchArgs),
     /// Per-hop table, summary, figures and an animation from a recorded bag.
     Analyze(analyze::AnalyzeArgs),
+    /// Live view in the browser and over the Foxglove WebSocket protocol (or replay a bag).
+    View(view::ViewArgs),
 }
 
 fn main() -> std::process::ExitCode {
@@ -51,6 +54,7 @@ fn main() -> std::process::ExitCode {
         Command::FakeMcu(args) => fake_mcu::run(args),
         Command::Launch(args) => launch::run(args),
         Command::Analyze(args) => analyze::run(args),
+        Command::View(args) => view::run(args),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,

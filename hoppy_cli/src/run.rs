@@ -39,8 +39,16 @@ pub struct RunArgs {
     #[arg(long, default_value = "reference")]
     pub mode: FidelityMode,
     /// Stepping: lockstep (deterministic, as fast as possible) or realtime (wall clock, 1 kHz).
-    #[arg(long, default_value = "lockstep", value_parser = ["lockstep", "realtime"])]
-    pub stepping: String,
+    /// Default lockstep, realtime with --view.
+    #[arg(long, value_parser = ["lockstep", "realtime"])]
+    pub stepping: Option<String>,
+    /// Serve the live view (page and Foxglove server) while running; without --hops or
+    /// --duration the run then goes on until Ctrl-C.
+    #[arg(long)]
+    pub view: bool,
+    /// Port of the view (with --view).
+    #[arg(long, default_value_t = crate::view::DEFAULT_PORT)]
+    pub view_port: u16,
     /// Give up if the run takes longer than this on the wall clock (s).
     #[arg(long, default_value_t = 600.0)]
     pub timeout: f64,
@@ -245,10 +253,16 @@ pub fn run(args: RunArgs) -> Result<()> {
     }
     let hops = if args.duration.is_some() {
         None
+    } else if args.view && args.hops.is_none() {
+        Some(0)
     } else {
         Some(args.hops.unwrap_or(20))
     };
-    if hops == Some(0) {
+    let stepping = args
+        .stepping
+        .clone()
+        .unwrap_or_else(|| if args.view { "realtime" } else { "lockstep" }.to_string());
+    if hops == Some(0) && !args.view {
         bail!("--hops must be at least 1");
     }
     // Our nodes stay on this machine unless the user asked otherwise.
@@ -301,7 +315,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let mut sim_params = vec![
         format!("mode:={mode}"),
-        format!("stepping:={}", args.stepping),
+        format!("stepping:={stepping}"),
         format!("hops:={}", hops.unwrap_or(0)),
         format!("duration:={}", args.duration.unwrap_or(0.0)),
     ];
@@ -321,6 +335,25 @@ pub fn run(args: RunArgs) -> Result<()> {
         None => None,
     };
     let mut sim = spawn_node("sim", &sim_exe, &sim_params, &log_dir, args.verbose)?;
+    let viewer = if args.view {
+        let v = crate::view::start_live(&crate::view::ViewArgs {
+            port: args.view_port,
+            addr: std::net::IpAddr::from([127, 0, 0, 1]),
+            bag: None,
+            rate: 1.0,
+            looping: false,
+            controller: "/hoppy_controller".into(),
+            read_only: false,
+        })?;
+        eprintln!(
+            "hoppy run: live view on {}  (Foxglove: ws://127.0.0.1:{})",
+            v.url(),
+            args.view_port
+        );
+        Some(v)
+    } else {
+        None
+    };
     let shutdown = monitor.shutdown();
     let wall = Instant::now();
     let mut table: Vec<HopRecord> = Vec::new();
@@ -363,10 +396,12 @@ pub fn run(args: RunArgs) -> Result<()> {
             }
         }
         if shutdown.is_requested() {
-            failure = Some("interrupted".into());
+            if !args.view {
+                failure = Some("interrupted".into());
+            }
             break;
         }
-        if wall.elapsed().as_secs_f64() > args.timeout {
+        if !args.view && wall.elapsed().as_secs_f64() > args.timeout {
             failure = Some(format!(
                 "no result after {} s (see {}{})",
                 args.timeout,
@@ -401,6 +436,9 @@ pub fn run(args: RunArgs) -> Result<()> {
             }
         }
         std::thread::sleep(Duration::from_millis(10));
+    }
+    if let Some(v) = viewer {
+        v.stop();
     }
     let _ = stop(&mut sim, Duration::from_secs(3));
     let ctrl_status = ctrl
