@@ -10,6 +10,8 @@
 //! cargo run --release -p hoppy_sim_node --example cost_table -- once scenario
 //! cargo run --release -p hoppy_sim_node --example cost_table -- once closed
 //! cargo run --release -p hoppy_sim_node --example cost_table -- once replay
+//! # the hop table and final state at full precision (compare two builds):
+//! cargo run --release -p hoppy_sim_node --example cost_table -- once table
 //! ```
 //!
 //! Wall times are the best of N runs (the machine is shared); instruction counts from
@@ -156,6 +158,27 @@ fn main() {
                 let (_, _, _, _, cmds) = closed_loop(&model);
                 let (wall, stats, hops) = replay(&model, &cmds);
                 println!("replay: {hops} hops, {wall:.4} s, {stats:?}");
+            }
+            Some("table") => {
+                // The hop table at full precision (to compare two builds' results).
+                let mut engine =
+                    Engine::new(model.clone(), SimParams::default(), Scenario::default())
+                        .expect("engine");
+                let mut law = reference_law(model.clone());
+                let r = run_scenario(&mut engine, &mut law, &mut ()).expect("run");
+                for h in &r.hops {
+                    println!(
+                        "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+                        h.hop,
+                        h.touchdown_s,
+                        h.liftoff_s.unwrap_or(f64::NAN),
+                        h.apex_hip_height_m,
+                        h.liftoff_speed_mps.unwrap_or(f64::NAN),
+                        h.touchdown_speed_mps,
+                        h.peak_grf_z_n
+                    );
+                }
+                println!("final state {:?}", r.final_state.y.as_slice());
             }
             _ => {
                 let (sim, wall, stats, hops) = headless(&model, 15, 1e-8);

@@ -18,6 +18,9 @@ use crate::scenario::Scenario;
 use crate::state::{Phase, SimState, StateVector, STATE_LEN};
 use crate::SimError;
 
+mod memo;
+use memo::{Memo, Reuse};
+
 /// A hybrid event.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "event", rename_all = "snake_case")]
@@ -115,43 +118,6 @@ pub enum StopReason {
     Hops,
 }
 
-/// The last evaluation of the dynamics at the end of an accepted step, with everything it
-/// depends on. The same inputs again (the closed loop's sensor reading at the period's start)
-/// return it; the same state under another command (the next period's first stage) reuses its
-/// rigid-body terms. Either way the result is the same bits as evaluating afresh: only inputs
-/// that are bit-identical match.
-#[derive(Debug, Clone, Copy)]
-struct Memo {
-    y: StateVector,
-    foothold: Option<Vector3<f64>>,
-    terms: StepTerms,
-    cmd: Command,
-    ext: Vector3<f64>,
-    eval: Evaluation,
-}
-
-/// Bitwise equality (tells -0.0 from 0.0, never matches NaN payloads loosely).
-fn same_bits(a: &[f64], b: &[f64]) -> bool {
-    a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits())
-}
-
-fn same_command(a: &Command, b: &Command) -> bool {
-    match (a, b) {
-        (Command::Torque(x), Command::Torque(y)) | (Command::Voltage(x), Command::Voltage(y)) => {
-            same_bits(x, y)
-        }
-        _ => false,
-    }
-}
-
-fn same_foothold(a: &Option<Vector3<f64>>, b: &Option<Vector3<f64>>) -> bool {
-    match (a, b) {
-        (None, None) => true,
-        (Some(x), Some(y)) => same_bits(x.as_slice(), y.as_slice()),
-        _ => false,
-    }
-}
-
 /// The simulator.
 #[derive(Debug, Clone)]
 pub struct Engine {
@@ -196,15 +162,10 @@ impl Engine {
         ext: &Vector3<f64>,
     ) -> Evaluation {
         let plant = self.plant();
-        let foothold = phase.foothold();
-        match self.memo.as_ref().filter(|m| {
-            same_bits(m.y.as_slice(), y.as_slice()) && same_foothold(&m.foothold, &foothold)
-        }) {
-            Some(m) if same_command(&m.cmd, cmd) && same_bits(m.ext.as_slice(), ext.as_slice()) => {
-                m.eval
-            }
-            Some(m) => plant.evaluate_with(&m.terms, y, phase, cmd, ext),
-            None => plant.evaluate(y, phase, cmd, ext),
+        match self.memo.as_ref().map(|m| m.lookup(y, phase, cmd, ext)) {
+            Some(Reuse::Evaluation(ev)) => ev,
+            Some(Reuse::Terms(terms)) => plant.evaluate_with(&terms, y, phase, cmd, ext),
+            Some(Reuse::Nothing) | None => plant.evaluate(y, phase, cmd, ext),
         }
     }
 
