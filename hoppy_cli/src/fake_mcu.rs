@@ -36,6 +36,10 @@ pub struct SimPlant {
     state: SimState,
     model: Arc<HoppyModel>,
     held: Command,
+    /// Until the firmware first drives the motors, the robot is held at its start pose, as a
+    /// student holds the leg on the calibration jig while the driver starts; left to fall
+    /// unpowered it would fold up on the ground before any controller is running.
+    released: bool,
 }
 
 impl SimPlant {
@@ -54,6 +58,7 @@ impl SimPlant {
             state,
             model,
             held: Command::ZERO,
+            released: false,
         })
     }
 
@@ -80,7 +85,8 @@ impl SimPlant {
 impl Plant for SimPlant {
     fn step(&mut self, volts: [f64; 2], dt_s: f64) -> PlantReading {
         let cmd = Command::Voltage(volts);
-        if dt_s > 0.0 {
+        self.released |= volts != [0.0; 2];
+        if dt_s > 0.0 && self.released {
             if let Err(e) = self.engine.step_period(&mut self.state, cmd, dt_s, &mut ()) {
                 // Keep the fake firmware alive: restart the robot from its start state.
                 tracing::error!(%e, "simulation failed; restarting from the start state");
@@ -89,6 +95,22 @@ impl Plant for SimPlant {
         }
         self.held = cmd;
         self.reading()
+    }
+
+    fn truth(&self) -> serde_json::Value {
+        let q = self.state.q();
+        let dq = self.state.dq();
+        serde_json::json!({
+            "t_s": self.state.t,
+            "q_rad": [q[0], q[1], q[2], q[3]],
+            "dq_rad_s": [dq[0], dq[1], dq[2], dq[3]],
+            // Signed as the hop table's speeds: dq1 times the boom radius.
+            "boom_speed_mps": dq[0] * self.model.boom_radius(),
+            "in_contact": self.state.phase.in_contact(),
+            "touchdowns": self.state.touchdowns,
+            "liftoffs": self.state.liftoffs,
+            "released": self.released,
+        })
     }
 }
 
@@ -107,4 +129,55 @@ pub fn run(args: FakeMcuArgs) -> Result<()> {
     hoppy_driver_node::fake_mcu::serve_cli(&mcu, stdin.lock(), std::io::stdout(), args.exit_on_eof)
         .context("fake microcontroller")?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plant() -> SimPlant {
+        let model = Arc::new(HoppyModel::packaged().expect("model"));
+        SimPlant::new(model, Scenario::default()).expect("plant")
+    }
+
+    #[test]
+    fn the_robot_is_held_at_its_start_pose_until_the_motors_are_driven() {
+        let mut p = plant();
+        let start = p.step([0.0; 2], 1e-3);
+        for _ in 0..200 {
+            assert_eq!(
+                p.step([0.0; 2], 1e-3),
+                start,
+                "an unpowered robot must stay held"
+            );
+        }
+        assert_eq!(p.truth()["released"], false);
+        assert_eq!(p.truth()["t_s"], 0.0);
+        // Driven, it falls and lands: the foot starts a few millimetres above the ground.
+        let mut touched = false;
+        for _ in 0..200 {
+            touched |= p.step([-1.0, 2.0], 1e-3).contact_switch;
+        }
+        assert!(touched);
+        let t = p.truth();
+        assert_eq!(t["released"], true);
+        assert!((t["t_s"].as_f64().unwrap_or(0.0) - 0.2).abs() < 1e-9, "{t}");
+        assert_eq!(t["touchdowns"], 1);
+    }
+
+    #[test]
+    fn the_contact_sensor_reads_the_normal_force() {
+        let mut p = plant();
+        let air = p.step([0.0; 2], 1e-3);
+        assert_eq!(air.contact_adc, ADC_UNLOADED as u16);
+        let mut loaded = air;
+        for _ in 0..100 {
+            loaded = p.step([-1.0, 2.0], 1e-3);
+        }
+        // The leg carries the robot's weight: far above the driver's 2000-count threshold.
+        assert!(
+            loaded.contact_switch && loaded.contact_adc > 3000,
+            "{loaded:?}"
+        );
+    }
 }

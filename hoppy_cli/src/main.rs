@@ -29,6 +29,11 @@ enum Command {
     /// Record HOPPY topics into a rosbag2 bag (MCAP storage).
     Record(record::RecordArgs),
     /// A fake HOPPY microcontroller on a pseudo-terminal, simulating the robot (physical mode).
+    ///
+    /// Prints the pty path first, then answers control lines on stdin: a fault (`drop 5`,
+    /// `corrupt 3`, `delay 30`, `stall 100`, `disconnect 200`, `reset`, ...), `stats`, `path`,
+    /// `plant` (the simulated robot's true state as JSON), `quit`. The robot is held at its start
+    /// pose (the driver's calibration pose) until the motors are first driven.
     FakeMcu(fake_mcu::FakeMcuArgs),
     /// Run a launch file (sim, hardware, or a path) without ROS.
     Launch(launch::LaunchArgs),

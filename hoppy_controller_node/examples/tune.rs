@@ -3,7 +3,7 @@
 //!
 //! `cargo run --release -p hoppy_controller_node --example tune -- [reference|physical]
 //! [--speed V] [--time S] [--params FILE.yaml] [--no-gantry] [--no-velocity]
-//! [--kick T:FX,FY,FZ:DUR] [--last N]`
+//! [--kick T:FX,FY,FZ:DUR] [--last N] [--delay PERIODS]`
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -30,6 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--trace" => cfg.trace_every = args.next().ok_or("--trace N")?.parse()?,
             "--no-gantry" => cfg.gantry = false,
             "--no-velocity" => cfg.velocities = false,
+            "--delay" => cfg.delay_periods = args.next().ok_or("--delay N")?.parse()?,
             "--kick" => {
                 let s = args.next().ok_or("--kick T:FX,FY,FZ:DUR")?;
                 let p: Vec<&str> = s.split(':').collect();

@@ -183,6 +183,27 @@ fn without_gantry_encoders_it_estimates_speed_in_stance_and_regulates() {
 }
 
 #[test]
+fn without_gantry_encoders_it_tolerates_one_period_of_command_latency() {
+    // The robot's loop (encoder frame -> USB serial -> driver -> DDS -> controller -> back)
+    // applies a command one 1 ms tick after its sample at best; the driver forwards answers at
+    // once for that (hoppy_driver_node `answer_wait_s`). Two periods are not tolerated: the
+    // robot ends up bouncing on a swept-back leg (the README's limitation).
+    for mode in modes() {
+        let mut cfg = RunConfig::new(mode, 1.0);
+        cfg.gantry = false;
+        cfg.delay_periods = 1;
+        let r = simulate(&cfg);
+        assert_tracks(
+            &r,
+            1.0,
+            SETTLE,
+            0.10,
+            &format!("{mode:?} no gantry, 1 ms latency"),
+        );
+    }
+}
+
+#[test]
 fn without_measured_velocities_it_uses_the_filtered_derivative() {
     for mode in modes() {
         let mut cfg = RunConfig::new(mode, 1.0);

@@ -37,7 +37,17 @@ fn domain() -> u16 {
 
 fn spawn_node(domain: u16) -> Node {
     let child = Command::new(env!("CARGO_BIN_EXE_hoppy_controller_node"))
-        .args(["--ros-args", "-p", "speed:=0.8", "--log-level", "warn"])
+        // A generous contact wait: the test checks the pairing, and on a loaded CI box a
+        // contact can arrive more than the default 5 ms after its joint state.
+        .args([
+            "--ros-args",
+            "-p",
+            "speed:=0.8",
+            "-p",
+            "contact_wait:=0.5",
+            "--log-level",
+            "warn",
+        ])
         .env("ROS_DOMAIN_ID", domain.to_string())
         .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
         .env_remove("RUST_LOG")

@@ -58,7 +58,10 @@ contact:
   ground_height: 0.0            # m, flat ground
   liftoff_force: 1.5            # N, stance ends when the contact force z falls below this
 
-# Joint-speed estimate lambda s / (s + lambda) of the hardware controller.
+# Joint-speed estimate lambda s / (s + lambda) of the hardware controller, used by the driver,
+# the simulator's sensors and the controller alike. The paper's lambda is ~10 rad/s; we use 60:
+# at 10 the estimate lags ~100 ms, longer than a stance (~90 ms), and our hopping controller
+# without gantry encoders stops hopping (measured: hoppy_cli/tests/hardware_loop.rs fails at 10).
 speed_filter:
-  cutoff: 10.0                  # lambda, rad/s
+  cutoff: 60.0                  # lambda, rad/s
   sample_period: 0.001          # T, s (1 kHz control)

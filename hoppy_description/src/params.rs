@@ -391,7 +391,7 @@ mod tests {
         assert!((p.spring.torque(-1.0) - 2.0 * (0.0242 + 0.0108)).abs() < 1e-15);
         assert_eq!(p.contact.liftoff_force, 1.5);
         let f = p.speed_filter();
-        assert_eq!((f.cutoff(), f.sample_period()), (10.0, 0.001));
+        assert_eq!((f.cutoff(), f.sample_period()), (60.0, 0.001));
     }
 
     #[test]
@@ -411,7 +411,7 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
-        let yaml = crate::PACKAGED_PARAMS.replace("cutoff: 10.0", "cutoff: .nan");
+        let yaml = crate::PACKAGED_PARAMS.replace("cutoff: 60.0", "cutoff: .nan");
         assert!(matches!(
             HoppyParams::from_yaml_str(&yaml),
             Err(DescriptionError::InvalidParam { field, .. }) if field == "speed_filter.cutoff"

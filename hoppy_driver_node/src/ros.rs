@@ -9,6 +9,7 @@ use hoppy_driver_node::core::{
 };
 use hoppy_driver_node::link::DriverLink;
 use hoppy_driver_node::transport::SerialConnector;
+use hoppy_ros::msgs::builtin_interfaces::Time;
 use hoppy_ros::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{self, Header};
@@ -40,6 +41,9 @@ pub struct NodeOptions {
     pub auto_enable: bool,
     /// `/diagnostics` period, s.
     pub diagnostics_period_s: f64,
+    /// How long to wait for the controller's answer to the samples just published before
+    /// reading the port again, s (0: do not wait).
+    pub answer_wait_s: f64,
 }
 
 /// Declares every parameter (all read-only: set them with `-p` or `--params-file`) and
@@ -235,7 +239,20 @@ pub fn declare_params(node: &Node) -> Result<(DriverParams, NodeOptions)> {
             1.0,
             "/diagnostics period (s)",
         )?,
+        answer_wait_s: declare(
+            node,
+            "answer_wait_s",
+            0.0007,
+            "after publishing samples, wait this long for the controller's command and send it \
+             at once (s; 0: pick it up at the next serial read, a control period later)",
+        )?,
     };
+    if !(opts.answer_wait_s.is_finite() && (0.0..=0.1).contains(&opts.answer_wait_s)) {
+        bail!(
+            "parameter answer_wait_s must be between 0 and 0.1 s, got {}",
+            opts.answer_wait_s
+        );
+    }
     p.validate()?;
     Ok((p, opts))
 }
@@ -304,6 +321,23 @@ fn status_of(d: &Diagnostics) -> (u8, String) {
     (level, msg.to_string())
 }
 
+/// The stamp of `s`, one of the `batch` read together at host time `now_ns`: the newest is
+/// stamped `now_ns` and the others back-dated by the microcontroller's own time between them,
+/// so a burst of frames (a busy host, a USB packet of several frames) keeps its 1 ms spacing
+/// instead of sharing one stamp, which consumers would take for repeats of one sample.
+/// Stamps strictly increase across batches (`last` is the previous one).
+fn sample_stamp(last: &mut i64, now_ns: i64, batch: &[SensorSample], s: &SensorSample) -> i64 {
+    let newest = batch
+        .iter()
+        .map(|b| b.mcu_time_ns)
+        .max()
+        .unwrap_or(s.mcu_time_ns);
+    let back = i64::try_from(newest.saturating_sub(s.mcu_time_ns)).unwrap_or(i64::MAX);
+    let stamp = now_ns.saturating_sub(back).max(last.saturating_add(1));
+    *last = stamp;
+    stamp
+}
+
 /// Runs the node until shutdown.
 pub fn run(mut node: Node) -> Result<()> {
     let (params, opts) = declare_params(&node)?;
@@ -325,16 +359,44 @@ pub fn run(mut node: Node) -> Result<()> {
     let diag_period = Duration::from_secs_f64(opts.diagnostics_period_s.max(0.01));
     let mut next_diag = Instant::now();
     let mut auto_enable = opts.auto_enable;
+    let mut last_stamp_ns = i64::MIN;
+    let answer_wait = Duration::from_secs_f64(opts.answer_wait_s);
 
     while !node.shutdown_requested() {
         let samples = link.step(&mono);
-        let stamp = ros_clock.now();
+        let now_ns = ros_clock.now_nanos();
+        let mut last_published = None;
         for s in &samples {
-            publish_sample(&js_pub, &contact_pub, s, stamp.clone());
+            let stamp = sample_stamp(&mut last_stamp_ns, now_ns, &samples, s);
+            publish_sample(&js_pub, &contact_pub, s, Time::from_nanos(stamp));
+            last_published = Some(stamp);
         }
+        // Only a streaming, enabled robot gets answers worth waiting for.
+        let last_published = last_published.filter(|_| link.core().enabled());
         while let Some(msg) = volt_sub.take()? {
             let now = mono.now_ns();
             link.core_mut().set_command(now, volts_of(&msg));
+        }
+        // Wait for the controller's answer to these samples and send it now: the next serial
+        // read blocks until the next frame, and a command picked up then reaches the motors a
+        // whole control period later (2 ms instead of 1 from sample to PWM), which the hopping
+        // controller without gantry encoders does not survive.
+        if let Some(newest) = last_published.filter(|_| answer_wait > Duration::ZERO) {
+            let deadline = Instant::now() + answer_wait;
+            loop {
+                let left = deadline.saturating_duration_since(Instant::now());
+                let Some(msg) = (if left.is_zero() {
+                    None
+                } else {
+                    volt_sub.wait(left)?
+                }) else {
+                    break;
+                };
+                link.core_mut().set_command(mono.now_ns(), volts_of(&msg));
+                if msg.header.stamp.to_nanos() >= newest {
+                    break;
+                }
+            }
         }
         while let Some(cmd) = cmd_sub.take()? {
             handle_command(&mut link, mono.now_ns(), cmd.data.trim());
@@ -355,7 +417,7 @@ pub fn run(mut node: Node) -> Result<()> {
             let d = link.core().diagnostics(mono.now_ns());
             let (level, message) = status_of(&d);
             let _ = diag_pub.publish(DiagnosticArray {
-                header: Header::new(stamp.clone(), ""),
+                header: Header::new(Time::from_nanos(now_ns), ""),
                 status: vec![DiagnosticStatus {
                     level,
                     name: format!("{}: microcontroller link", node.name()),
@@ -411,7 +473,7 @@ fn publish_sample(
     js: &hoppy_ros::Publisher<JointState>,
     contact: &hoppy_ros::Publisher<Contact>,
     s: &SensorSample,
-    stamp: hoppy_ros::msgs::builtin_interfaces::Time,
+    stamp: Time,
 ) {
     let _ = js.publish(JointState {
         header: Header::new(stamp.clone(), ""),
@@ -437,6 +499,42 @@ fn publish_sample(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn sample(mcu_ms: u64) -> SensorSample {
+        SensorSample {
+            host_time_ns: 0,
+            mcu_time_ns: mcu_ms * 1_000_000,
+            position: [0.0; 2],
+            velocity: [0.0; 2],
+            effort: [0.0; 2],
+            in_contact: false,
+            contact_event: hoppy_driver_node::core::ContactEvent::None,
+            hop_index: 0,
+            contact_adc: 0,
+        }
+    }
+
+    #[test]
+    fn a_burst_of_frames_keeps_its_spacing_and_stamps_always_increase() {
+        let mut last = i64::MIN;
+        let batch = [sample(5), sample(6), sample(7)];
+        let stamps: Vec<i64> = batch
+            .iter()
+            .map(|s| sample_stamp(&mut last, 100_000_000, &batch, s))
+            .collect();
+        assert_eq!(stamps, [98_000_000, 99_000_000, 100_000_000]);
+        // A later batch read "earlier" (host clock jitter) still stamps after the last one.
+        let next = [sample(8)];
+        assert_eq!(
+            sample_stamp(&mut last, 99_500_000, &next, &next[0]),
+            100_000_001
+        );
+        // The microcontroller restarted its clock: no negative back-dating, still increasing.
+        let reset = [sample(0), sample(1)];
+        let a = sample_stamp(&mut last, 200_000_000, &reset, &reset[0]);
+        let b = sample_stamp(&mut last, 200_000_000, &reset, &reset[1]);
+        assert_eq!((a, b), (199_000_000, 200_000_000));
+    }
 
     #[test]
     fn motor_voltage_by_name_or_order() {

@@ -38,7 +38,9 @@ impl Default for SensorParams {
             position_noise: [0.0; 4],
             contact_threshold: 5.0,
             force_noise: 0.0,
-            velocity_filter_cutoff: 60.0,
+            velocity_filter_cutoff: hoppy_description::HoppyParams::default()
+                .speed_filter
+                .cutoff,
             seed: 1,
         }
     }

@@ -158,7 +158,9 @@ impl Default for HoppingParams {
             q_stance: [std::f64::consts::FRAC_PI_3, -std::f64::consts::FRAC_PI_2],
             blend_time: 0.01,
             back_emf_compensation: false,
-            velocity_filter_cutoff: 60.0,
+            velocity_filter_cutoff: hoppy_description::HoppyParams::default()
+                .speed_filter
+                .cutoff,
             speed_command: 1.0,
             speed_ramp: 1.0,
             stance_speed_ratio: 1.0,

@@ -31,6 +31,9 @@ pub struct RunConfig {
     pub speed_changes: Vec<(f64, f64)>,
     /// Print a trace line every this many periods (0: none).
     pub trace_every: u64,
+    /// Control periods between a sample and the period its command is applied in (0: the
+    /// same period, as in lockstep; the robot through USB serial and DDS has 1-2).
+    pub delay_periods: usize,
 }
 
 impl RunConfig {
@@ -48,6 +51,7 @@ impl RunConfig {
             velocities: true,
             speed_changes: Vec::new(),
             trace_every: 0,
+            delay_periods: 0,
         }
     }
 }
@@ -192,6 +196,8 @@ pub fn simulate(cfg: &RunConfig) -> RunReport {
     let mut prev_phase = ControlPhase::Flight;
     let mut error = None;
     let mut rejected = 0;
+    let mut in_flight: std::collections::VecDeque<[f64; 2]> =
+        std::iter::repeat_n([0.0; 2], cfg.delay_periods).collect();
     let mut changes = cfg.speed_changes.clone();
     changes.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut changes = changes.into_iter().peekable();
@@ -276,7 +282,9 @@ pub fn simulate(cfg: &RunConfig) -> RunReport {
                 out.volts[0], out.volts[1], out.force_scale
             );
         }
-        if let Err(e) = stepper.step(Command::Voltage(out.volts)) {
+        in_flight.push_back(out.volts);
+        let applied = in_flight.pop_front().unwrap_or(out.volts);
+        if let Err(e) = stepper.step(Command::Voltage(applied)) {
             error = Some(e.to_string());
             break;
         }

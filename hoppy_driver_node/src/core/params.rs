@@ -360,7 +360,8 @@ mod tests {
         assert!(
             (j.hip_gear_ratio - 26.9).abs() < 1e-12 && (j.knee_gear_ratio - 28.8).abs() < 1e-12
         );
-        assert_eq!((j.velocity_lambda, j.velocity_period_s), (10.0, 0.001));
+        // The description's speed filter (config/hoppy.yaml: 60 rad/s, not the paper's ~10; see there).
+        assert_eq!((j.velocity_lambda, j.velocity_period_s), (60.0, 0.001));
         assert_eq!(SafetyParams::default().max_volts, 12.0);
     }
 

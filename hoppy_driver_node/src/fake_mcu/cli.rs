@@ -15,6 +15,7 @@ use std::path::Path;
 ///   -> `ok <fault>`
 /// - `stats` -> one JSON line of [`McuStats`](super::McuStats)
 /// - `path` -> the current pty path
+/// - `plant` -> one JSON line of what the plant knows ([`Plant::truth`](super::Plant::truth))
 ///
 /// Bad lines answer `error <reason>` and are otherwise ignored.
 ///
@@ -57,6 +58,12 @@ pub fn serve_cli(
             "quit" => return Ok(()),
             "stats" => serde_json::to_string(&mcu.stats()).unwrap_or_else(|e| format!("error {e}")),
             "path" => mcu.path().display().to_string(),
+            "plant" => mcu
+                .plant_truth(std::time::Duration::from_secs(1))
+                .map_or_else(
+                    || "error no answer from the firmware thread".into(),
+                    |v| v.to_string(),
+                ),
             _ => match line.parse::<Fault>() {
                 Ok(f) => {
                     mcu.inject(f);

@@ -75,6 +75,8 @@ pub struct McuStats {
 enum Control {
     Inject(Fault),
     Mark,
+    /// Asks for [`Plant::truth`]; answered on the next tick.
+    Truth(Sender<serde_json::Value>),
 }
 
 struct Shared {
@@ -210,6 +212,14 @@ impl FakeMcu {
     /// raised on the host side): see [`McuStats::zero_latency_us`].
     pub fn mark(&self) {
         let _ = self.ctrl.send(Control::Mark);
+    }
+
+    /// The plant's own view of the robot ([`Plant::truth`]), answered by the firmware thread
+    /// on its next tick; `None` if it does not answer within `timeout`.
+    pub fn plant_truth(&self, timeout: Duration) -> Option<serde_json::Value> {
+        let (tx, rx) = channel();
+        self.ctrl.send(Control::Truth(tx)).ok()?;
+        rx.recv_timeout(timeout).ok()
     }
 
     /// The instant the firmware clock (`t_us`) counts from (changes on `reset`); `None`
@@ -416,6 +426,9 @@ impl Runner {
                 Control::Mark => {
                     self.pending.mark_us = Some(self.now_us(at));
                     self.stats.zero_latency_us = None;
+                }
+                Control::Truth(reply) => {
+                    let _ = reply.send(self.plant.truth());
                 }
             }
         }

@@ -21,6 +21,12 @@ pub struct PlantReading {
 pub trait Plant: Send {
     /// Applies `volts` [hip, knee] for `dt_s` seconds and returns the new reading.
     fn step(&mut self, volts: [f64; 2], dt_s: f64) -> PlantReading;
+
+    /// What the plant knows and the sensors do not (e.g. the boom's true speed), as JSON: for
+    /// tests and the `plant` command of `hoppy fake-mcu`. Default: nothing (`null`).
+    fn truth(&self) -> serde_json::Value {
+        serde_json::Value::Null
+    }
 }
 
 /// Two independent geared DC motors (the spec's motor model) driving a small inertia each
