@@ -290,9 +290,12 @@ function status() {
     `  t ${isFinite(H.lastT) ? H.lastT.toFixed(2) : "-"}s  hops ${d.hops || "-"}  overruns ${d.overruns || "-"}` +
     (p ? `  vertical_peak ${p.value} ${p.ok ? "ok" : "REFUSED"}` : "");
 }
+// Redraw at most RENDER_HZ: software-rendered canvases are not free on a small machine.
+const RENDER_HZ = 20;
 function render() {
   drawSide(); drawThree(); drawPlots(); status();
-  requestAnimationFrame(render);
+  H.renders = (H.renders || 0) + 1;
+  setTimeout(() => requestAnimationFrame(render), 1000 / RENDER_HZ);
 }
 connect();
 requestAnimationFrame(render);

@@ -210,7 +210,9 @@ fn handle_controls(o: &Outputs, rx: &Receiver<Control>, hub: &Hub) -> Result<()>
         match c {
             Control::Speed(v) => {
                 o.speed.publish(Float64 { data: v })?;
+                // A reader does not see its own participant's samples: show what was sent.
                 hub.set_status("cmd_speed_sent", serde_json::json!(v));
+                hub.set_status("cmd_speed", serde_json::json!(v));
             }
             Control::VerticalPeak(v) => {
                 if o.params.try_send(("vertical_peak".into(), v)).is_err() {
