@@ -75,7 +75,10 @@ impl SimControls {
             let force = [f.x, f.y, f.z];
             let norm = force.iter().map(|v| v * v).sum::<f64>().sqrt();
             if !norm.is_finite() || norm > MAX_KICK_N {
-                tracing::warn!(?force, "refused kick: |force| must be finite and <= {MAX_KICK_N} N");
+                tracing::warn!(
+                    ?force,
+                    "refused kick: |force| must be finite and <= {MAX_KICK_N} N"
+                );
                 continue;
             }
             match stepper.kick(force, self.kick_duration) {

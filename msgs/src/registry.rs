@@ -141,10 +141,7 @@ pub static INTERFACES: &[InterfaceFile] = &[
         "service_msgs/msg/ServiceEventInfo",
         "std_msg_defs/service_msgs/msg/ServiceEventInfo.msg"
     ),
-    interface!(
-        "std_msgs/msg/Bool",
-        "std_msg_defs/std_msgs/msg/Bool.msg"
-    ),
+    interface!("std_msgs/msg/Bool", "std_msg_defs/std_msgs/msg/Bool.msg"),
     interface!(
         "std_msgs/msg/Float64",
         "std_msg_defs/std_msgs/msg/Float64.msg"
