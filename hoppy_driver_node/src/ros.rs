@@ -321,18 +321,14 @@ fn status_of(d: &Diagnostics) -> (u8, String) {
     (level, msg.to_string())
 }
 
-/// The stamp of `s`, one of the `batch` read together at host time `now_ns`: the newest is
-/// stamped `now_ns` and the others back-dated by the microcontroller's own time between them,
-/// so a burst of frames (a busy host, a USB packet of several frames) keeps its 1 ms spacing
-/// instead of sharing one stamp, which consumers would take for repeats of one sample.
-/// Stamps strictly increase across batches (`last` is the previous one).
-fn sample_stamp(last: &mut i64, now_ns: i64, batch: &[SensorSample], s: &SensorSample) -> i64 {
-    let newest = batch
-        .iter()
-        .map(|b| b.mcu_time_ns)
-        .max()
-        .unwrap_or(s.mcu_time_ns);
-    let back = i64::try_from(newest.saturating_sub(s.mcu_time_ns)).unwrap_or(i64::MAX);
+/// The stamp of a sample taken at microcontroller time `mcu_ns`, one of a batch read together
+/// at host time `now_ns` whose newest sample was taken at `newest_mcu_ns`: the newest is stamped
+/// `now_ns` and the others back-dated by the microcontroller's own time between them, so a
+/// burst of frames (a busy host, a USB packet of several frames) keeps its 1 ms spacing instead
+/// of sharing one stamp, which consumers would take for repeats of one sample. Stamps strictly
+/// increase across batches (`last` is the previous one).
+fn sample_stamp(last: &mut i64, now_ns: i64, newest_mcu_ns: u64, mcu_ns: u64) -> i64 {
+    let back = i64::try_from(newest_mcu_ns.saturating_sub(mcu_ns)).unwrap_or(i64::MAX);
     let stamp = now_ns.saturating_sub(back).max(last.saturating_add(1));
     *last = stamp;
     stamp
@@ -365,14 +361,16 @@ pub fn run(mut node: Node) -> Result<()> {
     while !node.shutdown_requested() {
         let samples = link.step(&mono);
         let now_ns = ros_clock.now_nanos();
+        let newest_mcu_ns = samples.iter().map(|s| s.mcu_time_ns).max().unwrap_or(0);
         let mut last_published = None;
         for s in &samples {
-            let stamp = sample_stamp(&mut last_stamp_ns, now_ns, &samples, s);
+            let stamp = sample_stamp(&mut last_stamp_ns, now_ns, newest_mcu_ns, s.mcu_time_ns);
             publish_sample(&js_pub, &contact_pub, s, Time::from_nanos(stamp));
             last_published = Some(stamp);
         }
-        // Only a streaming, enabled robot gets answers worth waiting for.
-        let last_published = last_published.filter(|_| link.core().enabled());
+        // Only an enabled robot gets answers worth waiting for.
+        let awaited =
+            last_published.filter(|_| answer_wait > Duration::ZERO && link.core().enabled());
         while let Some(msg) = volt_sub.take()? {
             let now = mono.now_ns();
             link.core_mut().set_command(now, volts_of(&msg));
@@ -381,15 +379,14 @@ pub fn run(mut node: Node) -> Result<()> {
         // read blocks until the next frame, and a command picked up then reaches the motors a
         // whole control period later (2 ms instead of 1 from sample to PWM), which the hopping
         // controller without gantry encoders does not survive.
-        if let Some(newest) = last_published.filter(|_| answer_wait > Duration::ZERO) {
+        if let Some(newest) = awaited {
             let deadline = Instant::now() + answer_wait;
             loop {
                 let left = deadline.saturating_duration_since(Instant::now());
-                let Some(msg) = (if left.is_zero() {
-                    None
-                } else {
-                    volt_sub.wait(left)?
-                }) else {
+                if left.is_zero() {
+                    break;
+                }
+                let Some(msg) = volt_sub.wait(left)? else {
                     break;
                 };
                 link.core_mut().set_command(mono.now_ns(), volts_of(&msg));
@@ -500,39 +497,23 @@ fn publish_sample(
 mod tests {
     use super::*;
 
-    fn sample(mcu_ms: u64) -> SensorSample {
-        SensorSample {
-            host_time_ns: 0,
-            mcu_time_ns: mcu_ms * 1_000_000,
-            position: [0.0; 2],
-            velocity: [0.0; 2],
-            effort: [0.0; 2],
-            in_contact: false,
-            contact_event: hoppy_driver_node::core::ContactEvent::None,
-            hop_index: 0,
-            contact_adc: 0,
-        }
-    }
-
     #[test]
     fn a_burst_of_frames_keeps_its_spacing_and_stamps_always_increase() {
         let mut last = i64::MIN;
-        let batch = [sample(5), sample(6), sample(7)];
-        let stamps: Vec<i64> = batch
-            .iter()
-            .map(|s| sample_stamp(&mut last, 100_000_000, &batch, s))
-            .collect();
+        let ms = 1_000_000u64;
+        // Frames taken at 5, 6, 7 ms of microcontroller time, read together at 100 ms.
+        let stamps: Vec<i64> = [5, 6, 7]
+            .map(|t| sample_stamp(&mut last, 100_000_000, 7 * ms, t * ms))
+            .to_vec();
         assert_eq!(stamps, [98_000_000, 99_000_000, 100_000_000]);
         // A later batch read "earlier" (host clock jitter) still stamps after the last one.
-        let next = [sample(8)];
         assert_eq!(
-            sample_stamp(&mut last, 99_500_000, &next, &next[0]),
+            sample_stamp(&mut last, 99_500_000, 8 * ms, 8 * ms),
             100_000_001
         );
         // The microcontroller restarted its clock: no negative back-dating, still increasing.
-        let reset = [sample(0), sample(1)];
-        let a = sample_stamp(&mut last, 200_000_000, &reset, &reset[0]);
-        let b = sample_stamp(&mut last, 200_000_000, &reset, &reset[1]);
+        let a = sample_stamp(&mut last, 200_000_000, ms, 0);
+        let b = sample_stamp(&mut last, 200_000_000, ms, ms);
         assert_eq!((a, b), (199_000_000, 200_000_000));
     }
 
