@@ -69,6 +69,13 @@ impl Event {
     }
 }
 
+/// How far the toe must be below the ground for a touchdown (m). A stance keeps the toe at its
+/// foothold, which the touchdown search found to within rounding (~1e-15 m below the ground);
+/// at a liftoff with a vanishing normal force the toe barely moves, and without this margin
+/// that rounding read as an immediate new touchdown, then another liftoff, and so on
+/// (chattering, seen in realtime runs). A real touchdown at ~1 m/s is delayed by ~1e-10 s.
+pub const TOUCHDOWN_DEPTH: f64 = 1e-10;
+
 /// What an observer sees of each accepted piece of trajectory.
 pub struct StepView<'s> {
     /// The accepted step and its dense output, possibly cut at an event: only `[t0, t_stop]` is
@@ -325,7 +332,9 @@ impl Engine {
             let scenario = &self.scenario;
             let phase = state.phase;
             let event_value = |ev: &Evaluation| match phase {
-                Phase::Flight => ev.toe.z - ground - terrain.height_at(ev.toe.x, ev.toe.y),
+                Phase::Flight => {
+                    ev.toe.z - ground - terrain.height_at(ev.toe.x, ev.toe.y) + TOUCHDOWN_DEPTH
+                }
                 Phase::Stance { armed: true, .. } => {
                     ev.liftoff_force.unwrap_or(f64::NAN) - threshold
                 }
@@ -411,7 +420,7 @@ impl Engine {
                     Phase::Flight => {
                         let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
                         let p = model.toe_position(&q);
-                        p.z - ground - terrain.height_at(p.x, p.y)
+                        p.z - ground - terrain.height_at(p.x, p.y) + TOUCHDOWN_DEPTH
                     }
                     Phase::Stance { .. } => {
                         let cmd = law(t, &y, &phase);

@@ -726,7 +726,20 @@ fn step_loop(
                 }
             }
         };
-        let outcome = stepper.step(Command::Voltage(volts))?;
+        // Keep the state the step starts from: a failed step is reproducible from it.
+        let before = stepper.state().clone();
+        let outcome = match stepper.step(Command::Voltage(volts)) {
+            Ok(o) => o,
+            Err(e) => {
+                tracing::error!(
+                    state = %serde_json::to_string(&before).unwrap_or_default(),
+                    hip_v = volts[0],
+                    knee_v = volts[1],
+                    "the step from this state with this command failed"
+                );
+                return Err(e.into());
+            }
+        };
         stats.counters.steps += 1;
         for ev in &outcome.events {
             if let Event::Liftoff { t, .. } = ev {
