@@ -322,6 +322,8 @@ pub struct NodeCounters {
     pub rejected: u64,
     /// Joint states paired with the latest contact, not their own stamp's.
     pub unpaired: u64,
+    /// Restarts on `/sim/reset`.
+    pub resets: u64,
 }
 
 /// The `/diagnostics` message: controller state and counters.
@@ -343,6 +345,7 @@ pub fn diagnostics(
         kv("stale", counters.stale.to_string()),
         kv("rejected", counters.rejected.to_string()),
         kv("unpaired_contact", counters.unpaired.to_string()),
+        kv("resets", counters.resets.to_string()),
     ];
     if let Some(o) = out {
         values.extend([

@@ -2,7 +2,8 @@
 //! `hoppy_controller`).
 //!
 //! Subscribes `/joint_states` (`sensor_msgs/JointState`), `/contact` (`hoppy_msgs/Contact`) and
-//! `/cmd_speed` (`std_msgs/Float64`); publishes `/motor_voltage` (`hoppy_msgs/MotorVoltage`,
+//! `/cmd_speed` (`std_msgs/Float64`), and `/sim/reset` (`std_msgs/Bool`: `true` restarts the
+//! controller from rest, as the simulator restarts the robot); publishes `/motor_voltage` (`hoppy_msgs/MotorVoltage`,
 //! stamped with the joint state it answers: the simulator's lockstep key), `/diagnostics` at
 //! 1 Hz of the node clock and `/controller/fx_peak` (the regulated horizontal force peak, at
 //! every liftoff). Parameters mirror `HoppingParams` and can be set live; on SIGINT/SIGTERM the
@@ -20,7 +21,7 @@ use hoppy_controller_node::{ControllerOutput, HoppingController, HoppingParams};
 use hoppy_description::HoppyModel;
 use hoppy_ros::msgs::diagnostic_msgs::DiagnosticArray;
 use hoppy_ros::msgs::sensor_msgs::JointState;
-use hoppy_ros::msgs::std_msgs::Float64;
+use hoppy_ros::msgs::std_msgs::{Bool, Float64};
 use hoppy_ros::msgs::{Contact, MotorVoltage};
 use hoppy_ros::{qos, NodeBuilder, ParamDecl, ParamValue};
 
@@ -65,6 +66,9 @@ fn run() -> Result<()> {
     let joints = node.subscription::<JointState>("/joint_states", qos::SENSOR_STREAM)?;
     let contacts = node.subscription::<Contact>("/contact", qos::SENSOR_STREAM)?;
     let cmd_speed = node.subscription::<Float64>("/cmd_speed", qos::DEFAULT)?;
+    // The simulator's reset puts the robot back at rest at its start pose; a controller that
+    // kept its phase, filters and regulated force peak would push it over.
+    let sim_reset = node.subscription::<Bool>("/sim/reset", qos::DEFAULT)?;
     let volts_pub = node.publisher::<MotorVoltage>("/motor_voltage", qos::SENSOR_STREAM)?;
     let diag_pub = node.publisher::<DiagnosticArray>("/diagnostics", qos::DEFAULT)?;
     let peak_pub = node.publisher::<Float64>("/controller/fx_peak", qos::DEFAULT)?;
@@ -93,6 +97,17 @@ fn run() -> Result<()> {
             let r = node.set_params(&[("speed".into(), ParamValue::Double(s.data))]);
             if let Some(bad) = r.iter().find(|r| !r.successful) {
                 tracing::warn!(speed = s.data, reason = %bad.reason, "/cmd_speed rejected");
+            }
+        }
+        while let Some(r) = sim_reset.take()? {
+            if r.data {
+                ctrl.start();
+                last_out = None;
+                counters.resets += 1;
+                tracing::info!(
+                    resets = counters.resets,
+                    "simulator reset: controller restarted"
+                );
             }
         }
         while let Some(c) = contacts.take()? {

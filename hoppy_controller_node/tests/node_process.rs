@@ -15,7 +15,7 @@ use hoppy_ros::env::{DiscoveryRange, RosEnv};
 use hoppy_ros::msgs::builtin_interfaces::Time;
 use hoppy_ros::msgs::diagnostic_msgs::DiagnosticArray;
 use hoppy_ros::msgs::sensor_msgs::JointState;
-use hoppy_ros::msgs::std_msgs::{Float64, Header};
+use hoppy_ros::msgs::std_msgs::{Bool, Float64, Header};
 use hoppy_ros::msgs::{Contact, MotorVoltage};
 use hoppy_ros::{qos, NodeBuilder, Publisher, Subscription};
 
@@ -62,6 +62,7 @@ struct Peer {
     joints: Publisher<JointState>,
     contact: Publisher<Contact>,
     speed: Publisher<Float64>,
+    reset: Publisher<Bool>,
     volts: Subscription<MotorVoltage>,
     diag: Subscription<DiagnosticArray>,
 }
@@ -84,6 +85,7 @@ fn peer(domain: u16) -> Peer {
             .expect("pub"),
         contact: node.publisher("/contact", qos::SENSOR_STREAM).expect("pub"),
         speed: node.publisher("/cmd_speed", qos::DEFAULT).expect("pub"),
+        reset: node.publisher("/sim/reset", qos::DEFAULT).expect("pub"),
         volts: node
             .subscription("/motor_voltage", qos::SENSOR_STREAM)
             .expect("sub"),
@@ -249,6 +251,43 @@ fn answers_each_joint_state_with_its_stamp_and_stops_at_zero_volts() {
         diag_value(&p, "unpaired_contact", wait, |v| v == "0").as_deref(),
         Some("0"),
         "every joint state was paired with its own stamp's contact"
+    );
+
+    // /sim/reset: `false` is ignored, `true` restarts the controller from rest (its speed
+    // reference ramps up from zero again).
+    let v_ref = |p: &Peer| {
+        diag_value(p, "speed_reference", wait, |_| true)
+            .and_then(|v| v.parse::<f64>().ok())
+            .expect("speed_reference in the diagnostics")
+    };
+    let ramped = v_ref(&p);
+    assert!(ramped > 0.05, "speed reference before the reset {ramped}");
+    p.reset.publish(Bool { data: false }).expect("pub");
+    p.reset.publish(Bool { data: true }).expect("pub");
+    assert_eq!(
+        diag_value(&p, "resets", wait, |v| v == "1").as_deref(),
+        Some("1")
+    );
+    let after = bad + MS;
+    p.contact.publish(contact(after, false)).expect("pub");
+    p.joints
+        .publish(joint_state(after, 151, false))
+        .expect("pub");
+    answer(&p, after, Duration::from_secs(2)).expect("answered after the reset");
+    let restarted = diag_value(&p, "speed_reference", wait, |v| {
+        v.parse::<f64>().is_ok_and(|x| x < 0.01)
+    });
+    assert!(
+        restarted
+            .as_deref()
+            .and_then(|v| v.parse::<f64>().ok())
+            .is_some_and(|x| x < 0.01),
+        "speed reference after the reset {restarted:?} (was {ramped})"
+    );
+    assert_eq!(
+        diag_value(&p, "resets", wait, |_| true).as_deref(),
+        Some("1"),
+        "`false` must not reset"
     );
 
     // SIGTERM: zero volts once, exit code 0.
