@@ -6,6 +6,14 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RosError {
+    /// The recording tap's socket could not be used, or its stream is corrupt.
+    #[error("recording tap {path}: {reason}")]
+    Tap {
+        /// The socket (or "tap stream").
+        path: String,
+        /// What went wrong.
+        reason: String,
+    },
     /// A `--ros-args` flag we do not support (or do not know).
     #[error("unsupported ROS argument `{flag}`: {reason}")]
     UnsupportedArgument {

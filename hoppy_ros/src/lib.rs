@@ -16,6 +16,7 @@ pub mod params_file;
 pub mod qos;
 pub mod shutdown;
 mod spin;
+pub mod tap;
 pub mod validate;
 pub mod wire;
 
