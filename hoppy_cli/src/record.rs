@@ -3,7 +3,12 @@
 //! Subscribes to the known HOPPY topics (their types are compiled in: no dynamic types), and
 //! writes every message as CDR into a Jazzy-layout bag (MCAP storage) on the recorder's own
 //! thread, so recording never stalls the nodes it listens to.
+//!
+//! In `hoppy run` the simulator's 1 kHz topics ([`TAPPED`]) come instead through the
+//! simulator's recording tap (`hoppy_ros::tap`, a Unix socket): a DDS reader of each of them
+//! would be one more reliable reader of every sample, which delays the loop (measured, README).
 
+use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -111,42 +116,150 @@ fn offered_qos(topic: &str) -> Vec<QosProfile> {
     }
 }
 
+/// Registers `topic` in the bag, and subscribes to it unless its samples come from a tap.
 fn tap<T: RosMessage>(
     node: &mut Node,
     bag: &mut BagWriter,
     topic: &str,
     reader_qos: ros2_client::QosProfile,
-) -> Result<Box<dyn Tap>> {
+    from_tap: bool,
+) -> Result<Option<Box<dyn Tap>>> {
     let info = TopicInfo::new(topic, T::TYPE_NAME, T::full_definition()?)
         .with_qos(offered_qos(topic))
         .with_type_hash(T::type_hash()?);
     bag.add_topic(info)?;
+    if from_tap {
+        return Ok(None);
+    }
     let sub = node.subscription::<T>(topic, reader_qos)?;
-    Ok(Box::new(TypedTap {
+    Ok(Some(Box::new(TypedTap {
         sub,
         topic: topic.to_string(),
-    }))
+    })))
 }
 
-fn open_tap(node: &mut Node, bag: &mut BagWriter, topic: &str) -> Result<Box<dyn Tap>> {
+/// The simulator's topics that `hoppy run --record` takes from its recording tap.
+pub const TAPPED: [&str; 5] = [
+    "/joint_states",
+    "/contact",
+    "/clock",
+    "/tf",
+    "/motor_voltage",
+];
+
+fn open_tap(
+    node: &mut Node,
+    bag: &mut BagWriter,
+    topic: &str,
+    from_tap: bool,
+) -> Result<Option<Box<dyn Tap>>> {
     // Readers: reliable where our writers are reliable (nothing lost on loopback), best effort
     // for /clock, transient local for the latched description.
     match topic {
-        "/joint_states" => tap::<JointState>(node, bag, topic, qos::SENSOR_STREAM),
-        "/contact" => tap::<Contact>(node, bag, topic, qos::SENSOR_STREAM),
-        "/motor_voltage" => tap::<MotorVoltage>(node, bag, topic, qos::SENSOR_STREAM),
-        "/clock" => tap::<Clock>(node, bag, topic, qos::CLOCK),
-        "/robot_description" => tap::<std_msgs::String>(node, bag, topic, qos::LATCHED),
-        "/tf" => tap::<TFMessage>(node, bag, topic, qos::TF),
-        "/hop_summary" => tap::<HopSummary>(node, bag, topic, qos::DEFAULT),
-        "/diagnostics" => tap::<DiagnosticArray>(node, bag, topic, qos::DEFAULT),
+        "/joint_states" => tap::<JointState>(node, bag, topic, qos::SENSOR_STREAM, from_tap),
+        "/contact" => tap::<Contact>(node, bag, topic, qos::SENSOR_STREAM, from_tap),
+        "/motor_voltage" => tap::<MotorVoltage>(node, bag, topic, qos::SENSOR_STREAM, from_tap),
+        "/clock" => tap::<Clock>(node, bag, topic, qos::CLOCK, from_tap),
+        "/robot_description" => tap::<std_msgs::String>(node, bag, topic, qos::LATCHED, from_tap),
+        "/tf" => tap::<TFMessage>(node, bag, topic, qos::TF, from_tap),
+        "/hop_summary" => tap::<HopSummary>(node, bag, topic, qos::DEFAULT, from_tap),
+        "/diagnostics" => tap::<DiagnosticArray>(node, bag, topic, qos::DEFAULT, from_tap),
         "/cmd_speed" | "/controller/fx_peak" => {
-            tap::<std_msgs::Float64>(node, bag, topic, qos::DEFAULT)
+            tap::<std_msgs::Float64>(node, bag, topic, qos::DEFAULT, from_tap)
         }
         other => bail!(
             "cannot record `{other}`: its type is not known to hoppy record (known: {})",
             KNOWN.map(|(t, _)| t).join(", ")
         ),
+    }
+}
+
+/// The recorder's end of a recording tap.
+struct TapInput {
+    listener: UnixListener,
+    conn: Option<UnixStream>,
+    /// The node closed the stream (or a corrupt stream was abandoned).
+    ended: bool,
+    buf: Vec<u8>,
+    topics: Vec<String>,
+    stop_seen: Option<Instant>,
+    /// Latest log time seen on the tap (ns).
+    latest_ns: u64,
+}
+
+/// How long a stopping recorder waits for a tap that has not closed its stream.
+const TAP_END_WAIT: Duration = Duration::from_secs(3);
+
+impl TapInput {
+    fn new(listener: UnixListener, topics: Vec<String>) -> Self {
+        TapInput {
+            listener,
+            conn: None,
+            ended: false,
+            buf: Vec::new(),
+            topics,
+            stop_seen: None,
+            latest_ns: 0,
+        }
+    }
+
+    /// Whether the stopping recorder should still wait for the tap's end.
+    fn open(&mut self, stopping: bool) -> bool {
+        if !stopping || self.ended || self.conn.is_none() {
+            return false;
+        }
+        let since = *self.stop_seen.get_or_insert_with(Instant::now);
+        since.elapsed() < TAP_END_WAIT
+    }
+
+    /// Writes every complete sample that has arrived; returns how many.
+    fn drain(&mut self, bag: &mut BagWriter) -> Result<usize> {
+        if self.ended {
+            return Ok(0);
+        }
+        if self.conn.is_none() {
+            match self.listener.accept() {
+                Ok((c, _)) => {
+                    c.set_nonblocking(true).context("recording tap stream")?;
+                    self.conn = Some(c);
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => return Ok(0),
+                Err(e) => return Err(e).context("accepting the recording tap"),
+            }
+        }
+        let Some(conn) = self.conn.as_mut() else {
+            return Ok(0);
+        };
+        let open = hoppy_ros::tap::read_available(conn, &mut self.buf)
+            .context("reading the recording tap")?;
+        let frames = match hoppy_ros::tap::take_frames(&mut self.buf) {
+            Ok(f) => f,
+            Err(e) => {
+                tracing::error!(%e, "recording tap stream corrupt: its topics stop here");
+                self.ended = true;
+                return Ok(0);
+            }
+        };
+        let mut n = 0;
+        for f in &frames {
+            if !self.topics.contains(&f.topic) {
+                tracing::warn!(topic = %f.topic, "recording tap: topic not expected, skipped");
+                continue;
+            }
+            bag.write_with_publish_time(&f.topic, f.log_ns, f.publish_ns, &f.cdr)?;
+            self.latest_ns = self.latest_ns.max(f.log_ns);
+            n += 1;
+        }
+        if !open {
+            self.ended = true;
+            if !self.buf.is_empty() {
+                tracing::warn!(
+                    bytes = self.buf.len(),
+                    "recording tap ended inside a sample: it is lost"
+                );
+            }
+        }
+        Ok(n)
     }
 }
 
@@ -161,10 +274,22 @@ pub struct Recorder {
 impl Recorder {
     /// Starts recording `topics` (all known ones if empty) of `node` into `dir`.
     pub fn start(
+        node: Node,
+        dir: PathBuf,
+        topics: &[String],
+        options: WriterOptions,
+    ) -> Result<Recorder> {
+        Self::start_with_tap(node, dir, topics, options, None)
+    }
+
+    /// As [`Self::start`], with the [`TAPPED`] topics taken from the first node that connects
+    /// to `tap` (a `hoppy_ros::tap::Tap`) instead of DDS.
+    pub fn start_with_tap(
         mut node: Node,
         dir: PathBuf,
         topics: &[String],
         options: WriterOptions,
+        tap: Option<UnixListener>,
     ) -> Result<Recorder> {
         let mut bag = BagWriter::create(&dir, options)
             .with_context(|| format!("creating bag {}", dir.display()))?;
@@ -174,21 +299,45 @@ impl Recorder {
             topics.to_vec()
         };
         let mut taps = Vec::new();
+        let mut tapped = Vec::new();
         for t in &names {
-            taps.push(open_tap(&mut node, &mut bag, t)?);
+            let from_tap = tap.is_some() && TAPPED.contains(&t.as_str());
+            if from_tap {
+                tapped.push(t.clone());
+            }
+            taps.extend(open_tap(&mut node, &mut bag, t, from_tap)?);
         }
+        let mut tap = match tap {
+            Some(listener) => {
+                listener
+                    .set_nonblocking(true)
+                    .context("recording tap socket")?;
+                Some(TapInput::new(listener, tapped))
+            }
+            None => None,
+        };
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let thread = std::thread::Builder::new()
             .name("hoppy-recorder".into())
             .spawn(move || -> Result<u64> {
                 let clock = node.clock();
-                let now = move || clock.now_nanos().max(0) as u64;
                 let mut total = 0u64;
                 let mut last_flush = Instant::now();
                 loop {
                     let stopping = flag.load(Ordering::Relaxed);
                     let mut n = 0;
+                    // With a tap, the other topics are stamped with the tapped node's latest
+                    // time (its /clock), not a clock of our own: reading /clock over DDS would
+                    // be another 1 kHz reader.
+                    let tap_time = match tap.as_mut() {
+                        Some(t) => {
+                            n += t.drain(&mut bag)?;
+                            Some(t.latest_ns)
+                        }
+                        None => None,
+                    };
+                    let now = || tap_time.unwrap_or_else(|| clock.now_nanos().max(0) as u64);
                     for t in taps.iter_mut() {
                         n += t
                             .drain(&mut bag, &now)
@@ -200,11 +349,19 @@ impl Recorder {
                         bag.flush()?;
                         last_flush = Instant::now();
                     }
-                    if stopping && n == 0 {
+                    // The tap's last batch comes when its node exits: wait for its end.
+                    let tap_open = tap.as_mut().is_some_and(|t| t.open(stopping));
+                    if stopping && n == 0 && !tap_open {
                         break;
                     }
                     if n == 0 {
-                        std::thread::sleep(Duration::from_micros(500));
+                        // DDS readers keep a few samples each: poll often when the 1 kHz
+                        // topics come through them; the tap buffers on its own.
+                        std::thread::sleep(if tap.is_some() {
+                            Duration::from_millis(2)
+                        } else {
+                            Duration::from_micros(500)
+                        });
                     }
                 }
                 bag.finish()?;

@@ -282,28 +282,31 @@ pub fn run(args: RunArgs) -> Result<()> {
 
     // Our own node: hop summaries for the table, the simulator's diagnostics for the distance
     // and the end (not the 1 kHz topics: every extra reader costs the lockstep loop), and the
-    // bag.
-    let monitor_args = vec![
-        "hoppy_run".to_string(),
-        "--ros-args".into(),
-        "-p".into(),
-        "use_sim_time:=true".into(),
-    ];
+    // bag (its 1 kHz topics through the simulator's recording tap).
     let mut monitor = NodeBuilder::from_args(["hoppy_run"], "hoppy_run_monitor")?
         .build()
         .context("starting the monitor node")?;
     let summaries = monitor.subscription::<HopSummary>("/hop_summary", qos::DEFAULT)?;
     let diagnostics = monitor.subscription::<DiagnosticArray>("/diagnostics", qos::DEFAULT)?;
+    let mut tap_socket = None;
     let recorder = match &args.record {
         Some(dir) => {
-            let node = NodeBuilder::from_args(monitor_args, "hoppy_run_recorder")?
+            // No use_sim_time: the recorder takes the simulated time from the tap.
+            let node = NodeBuilder::from_args(["hoppy_run"], "hoppy_run_recorder")?
                 .build()
                 .context("starting the recorder node")?;
-            Some(Recorder::start(
+            // The simulator's 1 kHz topics come through its recording tap, not DDS (a DDS
+            // reader of every sample delays the loop: measured, README).
+            let socket = log_dir.join("record_tap.sock");
+            let listener = std::os::unix::net::UnixListener::bind(&socket)
+                .with_context(|| format!("recording tap socket {}", socket.display()))?;
+            tap_socket = Some(socket);
+            Some(Recorder::start_with_tap(
                 node,
                 dir.clone(),
                 &[],
                 writer_options("zstd", None, None)?,
+                Some(listener),
             )?)
         }
         None => None,
@@ -319,6 +322,9 @@ pub fn run(args: RunArgs) -> Result<()> {
         format!("hops:={}", hops.unwrap_or(0)),
         format!("duration:={}", args.duration.unwrap_or(0.0)),
     ];
+    if let Some(socket) = &tap_socket {
+        sim_params.push(format!("tap_socket:={}", socket.display()));
+    }
     sim_params.extend(args.sim_params.iter().cloned());
     let mut ctrl_params = vec![format!("speed:={}", args.speed)];
     ctrl_params.extend(args.controller_params.iter().cloned());

@@ -15,7 +15,9 @@ use hoppy_ros::msgs::rosgraph_msgs::Clock;
 use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{self, Header};
 use hoppy_ros::msgs::tf2_msgs::TFMessage;
+use hoppy_ros::msgs::RosMessage;
 use hoppy_ros::msgs::{Contact, HopSummary, MotorVoltage};
+use hoppy_ros::tap::Tap;
 use hoppy_ros::validate::MotorVoltageCheck;
 use hoppy_ros::{qos, Node, NodeBuilder, ParamDecl, Publisher, Subscription};
 use hoppy_sim_node::{
@@ -64,6 +66,32 @@ struct Io {
     hops: Publisher<HopSummary>,
     diagnostics: Publisher<DiagnosticArray>,
     commands: Subscription<MotorVoltage>,
+    /// Copies of the 1 kHz samples for a recorder in another process (`tap_socket`).
+    tap: Option<Tap>,
+}
+
+impl Io {
+    /// Publishes `msg`, and gives the tap a copy first (log time = the step's time).
+    fn send<T: RosMessage>(&self, publisher: &Publisher<T>, t_ns: u64, msg: T) -> Result<()> {
+        if let Some(tap) = &self.tap {
+            tap.record(publisher.topic(), t_ns, wall_ns(), &msg);
+        }
+        publisher.publish(msg)?;
+        Ok(())
+    }
+
+    /// A command as received, for the tap.
+    fn tap_command(&self, t_ns: u64, mv: &MotorVoltage) {
+        if let Some(tap) = &self.tap {
+            tap.record(self.commands.topic(), t_ns, wall_ns(), mv);
+        }
+    }
+}
+
+fn wall_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
 }
 
 /// Counters reported on `/diagnostics`.
@@ -161,7 +189,8 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         bail!(
             "unexpected arguments {:?}: hoppy_sim_node takes only --ros-args (parameters: mode, \
              stepping, rate, command_timeout, lockstep_timeout, seed, position_noise, force_noise, \
-             contact_threshold, scenario_file, urdf_path, hops, duration, publish_tf, tf_rate)",
+             contact_threshold, scenario_file, urdf_path, hops, duration, publish_tf, tf_rate, \
+             spin_wait, tap_socket)",
             &builder.user_args()[1..]
         );
     }
@@ -217,6 +246,13 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         diagnostics: node.publisher("/diagnostics", qos::DEFAULT)?,
         // Reliable reader: in lockstep every command matters.
         commands: node.subscription("/motor_voltage", qos::SENSOR_STREAM)?,
+        tap: if p.tap_socket.is_empty() {
+            None
+        } else {
+            let tap = Tap::connect(std::path::Path::new(&p.tap_socket))?;
+            tracing::info!(socket = %p.tap_socket, "1 kHz topics copied to the recorder's tap");
+            Some(tap)
+        },
     };
     let tf_tree = TfTree {
         names: model
@@ -290,6 +326,7 @@ struct NodeParams {
     publish_tf: bool,
     tf_rate: f64,
     spin_wait: f64,
+    tap_socket: String,
 }
 
 fn declare_params(node: &Node) -> Result<NodeParams> {
@@ -387,6 +424,12 @@ fn declare_params(node: &Node) -> Result<NodeParams> {
             "YAML scenario (q0, dq0, terrain.obstacles, kicks); empty: the default",
         )?,
         urdf_path: s("urdf_path", "URDF to simulate; empty: the packaged one")?,
+        tap_socket: s(
+            "tap_socket",
+            "Unix socket of a recorder (hoppy run --record) to copy /joint_states, /contact, \
+             /clock, /tf and the received /motor_voltage to, instead of it reading them over \
+             DDS; empty: none",
+        )?,
         hops: node
             .declare_param(
                 ParamDecl::new("hops", 0_i64)
@@ -473,26 +516,34 @@ fn publish_step(io: &Io, model: &HoppyModel, tf: &TfTree, sample: &Sample) -> Re
     } = sample;
     let (event, t_ns, hop_index, with_tf) = (*event, *t_ns, *hop_index, *with_tf);
     let t = stamp(t_ns);
-    io.clock.publish(Clock { clock: t.clone() })?;
-    io.contact.publish(Contact {
-        header: Header::new(t.clone(), "toe_link"),
-        in_contact: m.in_contact,
-        normal_force: m.normal_force,
-        event: match event {
-            ContactEvent::None => Contact::EVENT_NONE,
-            ContactEvent::Touchdown => Contact::EVENT_TOUCHDOWN,
-            ContactEvent::Liftoff => Contact::EVENT_LIFTOFF,
+    io.send(&io.clock, t_ns, Clock { clock: t.clone() })?;
+    io.send(
+        &io.contact,
+        t_ns,
+        Contact {
+            header: Header::new(t.clone(), "toe_link"),
+            in_contact: m.in_contact,
+            normal_force: m.normal_force,
+            event: match event {
+                ContactEvent::None => Contact::EVENT_NONE,
+                ContactEvent::Touchdown => Contact::EVENT_TOUCHDOWN,
+                ContactEvent::Liftoff => Contact::EVENT_LIFTOFF,
+            },
+            hop_index,
+            source: Contact::SOURCE_SIMULATED,
         },
-        hop_index,
-        source: Contact::SOURCE_SIMULATED,
-    })?;
-    io.joints.publish(JointState {
-        header: Header::new(t.clone(), ""),
-        name: model.joint_names().iter().map(|s| s.to_string()).collect(),
-        position: m.q.to_vec(),
-        velocity: m.dq.to_vec(),
-        effort: m.effort.to_vec(),
-    })?;
+    )?;
+    io.send(
+        &io.joints,
+        t_ns,
+        JointState {
+            header: Header::new(t.clone(), ""),
+            name: model.joint_names().iter().map(|s| s.to_string()).collect(),
+            position: m.q.to_vec(),
+            velocity: m.dq.to_vec(),
+            effort: m.effort.to_vec(),
+        },
+    )?;
     if let (true, Some(pub_tf)) = (with_tf, &io.tf) {
         let kin = model.kinematics(&hoppy_description::Q::from(m.q));
         let poses = kin.frame_poses();
@@ -520,7 +571,7 @@ fn publish_step(io: &Io, model: &HoppyModel, tf: &TfTree, sample: &Sample) -> Re
                 },
             });
         }
-        pub_tf.publish(TFMessage { transforms })?;
+        io.send(pub_tf, t_ns, TFMessage { transforms })?;
     }
     Ok(())
 }
@@ -547,6 +598,7 @@ fn wait_lockstep(
         let Some(mv) = io.commands.wait(left.min(Duration::from_millis(100)))? else {
             continue;
         };
+        io.tap_command(t_ns, &mv);
         let cmd_ns = mv.header.stamp.to_nanos();
         match check.check(&mv, cmd_ns) {
             Ok(v) => {
@@ -678,6 +730,7 @@ fn step_loop(
                     let Some(mv) = io.commands.wait(left)? else {
                         break;
                     };
+                    io.tap_command(t_ns, &mv);
                     let cmd_ns = mv.header.stamp.to_nanos();
                     match check.check(&mv, cmd_ns) {
                         Ok(v) => {

@@ -84,6 +84,37 @@ def distinct_steps(joint_states: list) -> list[int]:
     return sorted({stamp_ns(m.header) // PERIOD_NS for m in joint_states})
 
 
+def read_both(bag: Path) -> dict[str, list]:
+    """The bag's messages by topic (rosbags), after checking that the metadata and the
+    independent MCAP reader agree with it and that every topic of the loop is there."""
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["storage_identifier"] == "mcap"
+    seen = read_rosbags(bag)
+    counts = {t: len(v) for t, v in seen.items()}
+    assert sum(counts.values()) == meta["message_count"]
+    # The independent MCAP reader decodes the same messages, custom types included.
+    assert {t: len(v) for t, v in read_mcap(bag).items()} == counts
+    for topic in ("/joint_states", "/contact", "/motor_voltage", "/clock", "/hop_summary",
+                  "/robot_description", "/tf", "/diagnostics"):
+        assert counts.get(topic, 0) > 0, (topic, counts)
+    return seen
+
+
+def assert_hop_table(table: list[dict], seen: dict[str, list]) -> None:
+    # The hop table printed by `hoppy run` is the one the simulator published.
+    hops = seen["/hop_summary"]
+    assert [h.hop_index for h in hops] == list(range(1, 9))
+    for row, h in zip(table, hops):
+        assert abs(time_ns(h.touchdown_stamp) * 1e-9 - float(row["touchdown_s"])) < 1e-4
+        assert abs(time_ns(h.liftoff_stamp) * 1e-9 - float(row["liftoff_s"])) < 1e-4
+        assert abs(h.stance_duration - float(row["stance_s"])) < 1e-4
+        assert abs(h.peak_normal_force - float(row["peak_grf_z_n"])) < 0.05
+    # Contact events are consistent with the hops: 8 touchdowns sensed (the run stops at the
+    # 8th liftoff, before a sample could show it).
+    touchdowns = [c for c in seen["/contact"] if c.event == 1]
+    assert len(touchdowns) == 8
+
+
 def test_recorded_loop_holds_every_step_and_the_printed_hop_table(tmp_path: Path) -> None:
     domain = 40 + os.getpid() % 40
     bag = tmp_path / "bag"
@@ -102,16 +133,7 @@ def test_recorded_loop_holds_every_step_and_the_printed_hop_table(tmp_path: Path
     table = list(csv.DictReader(io.StringIO(run.stdout)))
     assert len(table) == 8
 
-    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
-    assert meta["storage_identifier"] == "mcap"
-    seen = read_rosbags(bag)
-    counts = {t: len(v) for t, v in seen.items()}
-    assert sum(counts.values()) == meta["message_count"]
-    # The independent MCAP reader decodes the same messages, custom types included.
-    assert {t: len(v) for t, v in read_mcap(bag).items()} == counts
-    for topic in ("/joint_states", "/contact", "/motor_voltage", "/clock", "/hop_summary",
-                  "/robot_description", "/tf", "/diagnostics"):
-        assert counts.get(topic, 0) > 0, (topic, counts)
+    seen = read_both(bag)
 
     # Every control step from the first recorded one is there, with no gap. With -a the
     # recorder subscribes to a topic once it discovers it, as `ros2 bag record -a` does, so the
@@ -127,18 +149,7 @@ def test_recorded_loop_holds_every_step_and_the_printed_hop_table(tmp_path: Path
     answered = {stamp_ns(m.header) // PERIOD_NS for m in seen["/motor_voltage"]}
     assert set(steps[:-1]) <= answered | set(range(steps[0] + 50))
 
-    # The hop table printed by `hoppy run` is the one the simulator published.
-    hops = seen["/hop_summary"]
-    assert [h.hop_index for h in hops] == list(range(1, 9))
-    for row, h in zip(table, hops):
-        assert abs(time_ns(h.touchdown_stamp) * 1e-9 - float(row["touchdown_s"])) < 1e-4
-        assert abs(time_ns(h.liftoff_stamp) * 1e-9 - float(row["liftoff_s"])) < 1e-4
-        assert abs(h.stance_duration - float(row["stance_s"])) < 1e-4
-        assert abs(h.peak_normal_force - float(row["peak_grf_z_n"])) < 0.05
-    # Contact events are consistent with the hops: 8 touchdowns sensed (the run stops at the
-    # 8th liftoff, before a sample could show it).
-    touchdowns = [c for c in seen["/contact"] if c.event == 1]
-    assert len(touchdowns) == 8
+    assert_hop_table(table, seen)
 
 
 def test_recorder_killed_mid_run_leaves_a_readable_bag(tmp_path: Path) -> None:
@@ -185,3 +196,41 @@ def test_recorder_killed_mid_run_leaves_a_readable_bag(tmp_path: Path) -> None:
     meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     # metadata.yaml never claims more than the storage holds.
     assert 0 < meta["message_count"] <= sum(len(v) for v in seen.values())
+
+
+def test_run_record_takes_every_step_through_the_simulator_tap(tmp_path: Path) -> None:
+    """`hoppy run --record`: the 1 kHz topics come through the simulator's recording tap (no
+    DDS reader of them), the rest over DDS, all in one bag that both readers decode."""
+    domain = 40 + (os.getpid() + 7) % 40
+    bag = tmp_path / "bag"
+    run = subprocess.run(
+        [str(binary("hoppy")), "run", "--hops", "8", "--format", "csv", "--timeout", "120",
+         "--record", str(bag)],
+        env=env(domain), capture_output=True, text=True, timeout=180,
+    )
+    assert run.returncode == 0, run.stderr
+    table = list(csv.DictReader(io.StringIO(run.stdout)))
+    assert len(table) == 8
+    seen = read_both(bag)
+    # The tap starts with the simulator: every step from the very first one, none missing.
+    steps = distinct_steps(seen["/joint_states"])
+    assert steps == list(range(0, steps[-1] + 1)), steps[:5]
+    assert steps[-1] * PERIOD_NS >= (float(table[-1]["liftoff_s"]) - 0.002) * 1e9
+    answered = {stamp_ns(m.header) // PERIOD_NS for m in seen["/motor_voltage"]}
+    assert set(steps[:-1]) <= answered
+    assert len(distinct_steps(seen["/contact"])) == len(steps)
+    assert_hop_table(table, seen)
+
+    # Log times are the simulated time: a step's samples are logged at their stamp, and the
+    # topics that came over DDS fall inside the run.
+    from mcap.reader import make_reader
+
+    last_step_ns = steps[-1] * PERIOD_NS
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        for _schema, channel, message in make_reader(f).iter_messages():
+            assert 0 <= message.log_time <= last_step_ns + 50 * PERIOD_NS, (
+                channel.topic, message.log_time)
+            if channel.topic == "/clock":
+                stamp = int.from_bytes(message.data[4:8], "little") * 1_000_000_000 + \
+                    int.from_bytes(message.data[8:12], "little")
+                assert message.log_time == stamp
