@@ -44,10 +44,18 @@
        string is never true. -->
   <set_parameters_from_file filename="$(var params_file)" unless="$(equals x$(var params_file) x)"/>
 
+  <!-- With the simulator, the recorder takes the 1 kHz topics through the simulator's
+       recording tap (a Unix socket; the simulator connects when the recorder listens) instead
+       of being one more DDS reader of every sample, which delays the loop (measured, README).
+       Empty with the robot: everything comes over DDS. -->
+  <let name="record_tap" value=""/>
+  <let name="record_tap" value="$(env XDG_RUNTIME_DIR /tmp)/hoppy_record_tap_$(env ROS_DOMAIN_ID 0).sock"
+       if="$(and $(var record) $(equals $(var source) sim))"/>
+
   <!-- The recorder first, so that it is subscribed when the nodes start publishing. -->
-  <executable cmd="$(exec-in-pkg hoppy hoppy_cli) record -a" name="hoppy_record" output="screen" on_exit="shutdown"
+  <executable cmd="$(exec-in-pkg hoppy hoppy_cli) record -a --tap=$(var record_tap)" name="hoppy_record" output="screen" on_exit="shutdown"
               if="$(and $(var record) $(equals x$(var bag) x))"/>
-  <executable cmd="$(exec-in-pkg hoppy hoppy_cli) record -o $(var bag) -a" name="hoppy_record" output="screen" on_exit="shutdown"
+  <executable cmd="$(exec-in-pkg hoppy hoppy_cli) record -o $(var bag) -a --tap=$(var record_tap)" name="hoppy_record" output="screen" on_exit="shutdown"
               if="$(and $(var record) $(not-equals x$(var bag) x))"/>
 
   <node pkg="hoppy_sim_node" exec="hoppy_sim_node" name="hoppy_sim" output="screen" on_exit="shutdown"
@@ -56,6 +64,7 @@
     <param name="stepping" value="$(var stepping)" type="str"/>
     <param name="hops" value="$(var hops)" type="int"/>
     <param name="duration" value="$(var duration)" type="float"/>
+    <param name="tap_socket" value="$(var record_tap)" type="str"/>
   </node>
 
   <executable cmd="$(exec-in-pkg hoppy hoppy_cli) fake-mcu --link $(var port)" name="hoppy_fake_mcu" output="screen" on_exit="shutdown"

@@ -53,6 +53,27 @@ pub struct RecordArgs {
     /// Stamp messages with the simulated time of `/clock` instead of the wall clock.
     #[arg(long)]
     pub use_sim_time: bool,
+    /// Take /joint_states, /contact, /clock, /tf and /motor_voltage from a simulator's
+    /// recording tap, listening on this Unix socket (the simulator's `tap_socket` parameter),
+    /// instead of reading them over DDS; log times are then the simulated time. Empty: none.
+    #[arg(long, value_name = "SOCKET")]
+    pub tap: Option<PathBuf>,
+}
+
+/// Listens on `path` for a recording tap, replacing a stale socket file left by a recorder
+/// that died (but not one that is still listening).
+pub fn bind_tap(path: &std::path::Path) -> Result<UnixListener> {
+    if path.exists() {
+        if UnixStream::connect(path).is_ok() {
+            bail!(
+                "recording tap socket {} is in use by another recorder",
+                path.display()
+            );
+        }
+        std::fs::remove_file(path)
+            .with_context(|| format!("removing the stale socket {}", path.display()))?;
+    }
+    UnixListener::bind(path).with_context(|| format!("recording tap socket {}", path.display()))
 }
 
 /// A subscription that turns its messages into bag records.
@@ -272,19 +293,10 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Starts recording `topics` (all known ones if empty) of `node` into `dir`.
+    /// Starts recording `topics` (all known ones if empty) of `node` into `dir`; with `tap`,
+    /// the [`TAPPED`] topics come from the first node that connects to it (a
+    /// `hoppy_ros::tap::Tap`) instead of DDS.
     pub fn start(
-        node: Node,
-        dir: PathBuf,
-        topics: &[String],
-        options: WriterOptions,
-    ) -> Result<Recorder> {
-        Self::start_with_tap(node, dir, topics, options, None)
-    }
-
-    /// As [`Self::start`], with the [`TAPPED`] topics taken from the first node that connects
-    /// to `tap` (a `hoppy_ros::tap::Tap`) instead of DDS.
-    pub fn start_with_tap(
         mut node: Node,
         dir: PathBuf,
         topics: &[String],
@@ -436,7 +448,16 @@ pub fn run(args: RecordArgs) -> Result<()> {
         .build()
         .context("starting the recorder node")?;
     let shutdown = node.shutdown();
-    let recorder = Recorder::start(node, dir.clone(), &args.topics, options)?;
+    let tap_path = args.tap.filter(|p| !p.as_os_str().is_empty());
+    let listener = tap_path.as_deref().map(bind_tap).transpose()?;
+    let recorder = Recorder::start(node, dir.clone(), &args.topics, options, listener)?;
+    if let Some(p) = &tap_path {
+        eprintln!(
+            "hoppy record: taking {} from the recording tap at {}",
+            TAPPED.join(", "),
+            p.display()
+        );
+    }
     eprintln!(
         "hoppy record: recording into {} (Ctrl-C to stop)",
         dir.display()
@@ -450,7 +471,11 @@ pub fn run(args: RecordArgs) -> Result<()> {
         }
         shutdown.wait_timeout(Duration::from_millis(100));
     }
-    let n = recorder.finish()?;
+    let n = recorder.finish();
+    if let Some(p) = &tap_path {
+        let _ = std::fs::remove_file(p);
+    }
+    let n = n?;
     eprintln!("hoppy record: {n} messages in {}", dir.display());
     Ok(())
 }

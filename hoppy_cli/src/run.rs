@@ -298,10 +298,9 @@ pub fn run(args: RunArgs) -> Result<()> {
             // The simulator's 1 kHz topics come through its recording tap, not DDS (a DDS
             // reader of every sample delays the loop: measured, README).
             let socket = log_dir.join("record_tap.sock");
-            let listener = std::os::unix::net::UnixListener::bind(&socket)
-                .with_context(|| format!("recording tap socket {}", socket.display()))?;
+            let listener = crate::record::bind_tap(&socket)?;
             tap_socket = Some(socket);
-            Some(Recorder::start_with_tap(
+            Some(Recorder::start(
                 node,
                 dir.clone(),
                 &[],

@@ -64,11 +64,21 @@ pub struct Tap {
 impl Tap {
     /// Connects to the recorder listening on the Unix socket `path`.
     pub fn connect(path: &Path) -> Result<Tap> {
-        let tap_error = |reason: String| RosError::Tap {
+        let stream = UnixStream::connect(path).map_err(|e| RosError::Tap {
             path: path.display().to_string(),
-            reason,
-        };
-        let stream = UnixStream::connect(path).map_err(|e| tap_error(e.to_string()))?;
+            reason: e.to_string(),
+        })?;
+        Self::start(path, Some(stream))
+    }
+
+    /// A tap whose recorder may not be listening yet (processes of a launch start in any
+    /// order): the sender thread connects when it can, retrying every 100 ms, and samples wait
+    /// in the buffer meanwhile (up to its limit, then they are dropped and counted).
+    pub fn connect_when_ready(path: &Path) -> Result<Tap> {
+        Self::start(path, UnixStream::connect(path).ok())
+    }
+
+    fn start(path: &Path, stream: Option<UnixStream>) -> Result<Tap> {
         let shared = Arc::new(Shared {
             pending: Mutex::new(Vec::with_capacity(1 << 16)),
             dropped: AtomicU64::new(0),
@@ -77,10 +87,14 @@ impl Tap {
             broken: AtomicBool::new(false),
         });
         let s = shared.clone();
+        let target = path.to_path_buf();
         let sender = std::thread::Builder::new()
             .name("hoppy-tap".into())
-            .spawn(move || send_loop(stream, &s))
-            .map_err(|e| tap_error(format!("starting the sender thread: {e}")))?;
+            .spawn(move || send_loop(stream, &target, &s))
+            .map_err(|e| RosError::Tap {
+                path: path.display().to_string(),
+                reason: format!("starting the sender thread: {e}"),
+            })?;
         Ok(Tap {
             shared,
             sender: Some(sender),
@@ -149,10 +163,30 @@ fn count_frames(mut bytes: &[u8]) -> u64 {
     n
 }
 
-fn send_loop(mut stream: UnixStream, shared: &Shared) {
+/// How often an unconnected tap retries its recorder.
+const CONNECT_RETRY: Duration = Duration::from_millis(100);
+
+fn send_loop(stream: Option<UnixStream>, path: &Path, shared: &Shared) {
     let mut batch = Vec::with_capacity(1 << 16);
+    let mut stream = stream;
+    let mut next_try = std::time::Instant::now();
     loop {
         let stopping = shared.stop.load(Ordering::Relaxed);
+        let Some(conn) = stream.as_mut() else {
+            if stopping {
+                return;
+            }
+            if std::time::Instant::now() >= next_try {
+                stream = UnixStream::connect(path).ok();
+                next_try = std::time::Instant::now() + CONNECT_RETRY;
+                if stream.is_some() {
+                    tracing::info!(socket = %path.display(), "recording tap connected");
+                    continue;
+                }
+            }
+            std::thread::sleep(SEND_PERIOD);
+            continue;
+        };
         {
             let mut pending = match shared.pending.lock() {
                 Ok(p) => p,
@@ -162,7 +196,7 @@ fn send_loop(mut stream: UnixStream, shared: &Shared) {
         }
         if !batch.is_empty() {
             let frames = count_frames(&batch);
-            if let Err(e) = stream.write_all(&batch) {
+            if let Err(e) = conn.write_all(&batch) {
                 tracing::warn!(error = %e, "recording tap: the recorder went away; not recording");
                 shared.broken.store(true, Ordering::Relaxed);
                 shared.dropped.fetch_add(frames, Ordering::Relaxed);
@@ -172,7 +206,7 @@ fn send_loop(mut stream: UnixStream, shared: &Shared) {
             batch.clear();
         }
         if stopping {
-            let _ = stream.flush();
+            let _ = conn.flush();
             return;
         }
         std::thread::sleep(SEND_PERIOD);
@@ -358,6 +392,26 @@ mod tests {
             tap.record("/x", 0, 0, &Float64 { data: 0.0 });
         }
         assert!(tap.dropped() > 0, "nothing counted as dropped");
+        let _ = std::fs::remove_file(&path);
+    }
+
+    #[test]
+    fn a_recorder_that_starts_later_gets_every_sample() {
+        let path = temp_socket("late");
+        let tap = Tap::connect_when_ready(&path).expect("tap");
+        for k in 0..100u64 {
+            tap.record("/x", k, k, &Float64 { data: k as f64 });
+        }
+        std::thread::sleep(Duration::from_millis(150));
+        let listener = UnixListener::bind(&path).expect("bind");
+        let (mut conn, _) = listener.accept().expect("accept");
+        tap.record("/x", 100, 100, &Float64 { data: 100.0 });
+        drop(tap);
+        let mut buf = Vec::new();
+        conn.read_to_end(&mut buf).expect("read");
+        let frames = take_frames(&mut buf).expect("frames");
+        let times: Vec<u64> = frames.iter().map(|f| f.log_ns).collect();
+        assert_eq!(times, (0..=100).collect::<Vec<_>>());
         let _ = std::fs::remove_file(&path);
     }
 

@@ -249,7 +249,8 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         tap: if p.tap_socket.is_empty() {
             None
         } else {
-            let tap = Tap::connect(std::path::Path::new(&p.tap_socket))?;
+            // A launch starts the recorder and us in any order: connect when it listens.
+            let tap = Tap::connect_when_ready(std::path::Path::new(&p.tap_socket))?;
             tracing::info!(socket = %p.tap_socket, "1 kHz topics copied to the recorder's tap");
             Some(tap)
         },

@@ -234,3 +234,25 @@ def test_run_record_takes_every_step_through_the_simulator_tap(tmp_path: Path) -
                 stamp = int.from_bytes(message.data[4:8], "little") * 1_000_000_000 + \
                     int.from_bytes(message.data[8:12], "little")
                 assert message.log_time == stamp
+
+
+def test_launch_with_record_takes_every_step_through_the_tap(tmp_path: Path) -> None:
+    """`hoppy launch sim record:=true`: the recorder (its own process, started with the nodes
+    in any order) gets the simulator's 1 kHz topics through the recording tap."""
+    domain = 40 + (os.getpid() + 13) % 40
+    bag = tmp_path / "bag"
+    e = env(domain)
+    e["XDG_RUNTIME_DIR"] = str(tmp_path)
+    out = subprocess.run(
+        [str(binary("hoppy")), "launch", "sim", "hops:=5", "record:=true", f"bag:={bag}"],
+        env=e, capture_output=True, text=True, timeout=180,
+    )
+    assert out.returncode == 0, out.stderr + out.stdout
+    assert f"recording tap at {tmp_path}/hoppy_record_tap_{domain}.sock" in out.stdout + out.stderr
+    seen = read_both(bag)
+    steps = distinct_steps(seen["/joint_states"])
+    assert steps == list(range(0, steps[-1] + 1)), steps[:5]
+    assert len(seen["/hop_summary"]) == 5
+    assert set(steps[:-1]) <= {stamp_ns(m.header) // PERIOD_NS for m in seen["/motor_voltage"]}
+    # The recorder removes its socket when it stops.
+    assert not list(tmp_path.glob("*.sock"))
