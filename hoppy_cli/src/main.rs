@@ -2,6 +2,7 @@
 //! codes.
 
 mod analyze;
+mod bridge;
 mod fake_mcu;
 mod launch;
 mod output;
@@ -41,6 +42,38 @@ enum Command {
     Analyze(analyze::AnalyzeArgs),
     /// Live view in the browser and over the Foxglove WebSocket protocol (or replay a bag).
     View(view::ViewArgs),
+    /// Internal (used by the `./hoppy` wrapper): serve on this machine the view that the
+    /// given command line serves inside hoppy's network namespace, through a Unix socket.
+    #[command(hide = true)]
+    ViewBridge(ViewBridgeArgs),
+}
+
+/// Arguments of `hoppy view-bridge`.
+#[derive(Debug, clap::Args)]
+struct ViewBridgeArgs {
+    /// The Unix socket the namespaced command listens on (its `HOPPY_VIEW_SOCKET`).
+    #[arg(long)]
+    socket: std::path::PathBuf,
+    /// The user's command line, after `--` (without the program name).
+    #[arg(last = true, allow_hyphen_values = true)]
+    args: Vec<std::ffi::OsString>,
+}
+
+/// The view a `hoppy` command line serves, parsed with the real definitions; None when it
+/// serves none (or does not parse: the real command then reports that).
+fn served_view(args: &[std::ffi::OsString]) -> Option<bridge::ViewTarget> {
+    let argv = std::iter::once(std::ffi::OsString::from("hoppy")).chain(args.iter().cloned());
+    match Cli::try_parse_from(argv).ok()?.command {
+        Command::Run(r) if r.view => Some(bridge::ViewTarget {
+            addr: std::net::SocketAddr::from(([127, 0, 0, 1], r.view_port)),
+            port_option: "--view-port",
+        }),
+        Command::View(v) => Some(bridge::ViewTarget {
+            addr: std::net::SocketAddr::new(v.addr, v.port),
+            port_option: "--port",
+        }),
+        _ => None,
+    }
 }
 
 fn main() -> std::process::ExitCode {
@@ -60,6 +93,7 @@ fn main() -> std::process::ExitCode {
         Command::Launch(args) => launch::run(args),
         Command::Analyze(args) => analyze::run(args),
         Command::View(args) => view::run(args),
+        Command::ViewBridge(args) => bridge::outside(&args.socket, served_view(&args.args)),
     };
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
@@ -67,5 +101,39 @@ fn main() -> std::process::ExitCode {
             eprintln!("hoppy: error: {e:#}");
             std::process::ExitCode::FAILURE
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn served(line: &str) -> Option<(String, &'static str)> {
+        let args: Vec<std::ffi::OsString> = line.split_whitespace().map(Into::into).collect();
+        served_view(&args).map(|t| (t.addr.to_string(), t.port_option))
+    }
+
+    #[test]
+    fn the_bridge_reads_the_view_address_from_the_users_command_line() {
+        assert_eq!(served("run"), None);
+        assert_eq!(served("run --hops 3"), None);
+        assert_eq!(
+            served("run --view"),
+            Some(("127.0.0.1:8765".into(), "--view-port"))
+        );
+        assert_eq!(
+            served("run --hops 4 --view --view-port 9001"),
+            Some(("127.0.0.1:9001".into(), "--view-port"))
+        );
+        assert_eq!(served("view"), Some(("127.0.0.1:8765".into(), "--port")));
+        assert_eq!(
+            served("view --bag b --loop --port 0 --addr 0.0.0.0"),
+            Some(("0.0.0.0:0".into(), "--port"))
+        );
+        assert_eq!(served("sim --hops 2"), None);
+        assert_eq!(served("--help"), None);
+        assert_eq!(served("view --no-such-flag"), None);
+        assert_eq!(served("run --view --view-port 70000"), None);
+        assert_eq!(served(""), None);
     }
 }

@@ -351,9 +351,9 @@ pub fn run(args: RunArgs) -> Result<()> {
             read_only: false,
         })?;
         eprintln!(
-            "hoppy run: live view on {}  (Foxglove: ws://127.0.0.1:{})",
+            "hoppy run: live view on {}  (Foxglove: ws://{})",
             v.url(),
-            args.view_port
+            v.addr()
         );
         Some(v)
     } else {

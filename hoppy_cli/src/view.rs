@@ -44,18 +44,26 @@ pub struct ViewArgs {
 /// A viewer running in the background of another command (`hoppy run --view`).
 pub struct Background {
     server: Server,
+    /// Forwards the view out of the network namespace, when `./hoppy` asked for it.
+    bridge: Option<crate::bridge::Inner>,
     shutdown: hoppy_ros::Shutdown,
     thread: Option<std::thread::JoinHandle<()>>,
 }
 
 impl Background {
-    /// The page's URL.
+    /// The page's URL (where the user's browser reaches it).
     pub fn url(&self) -> String {
-        self.server.url()
+        format!("http://{}/", self.addr())
+    }
+
+    /// The address of the page and the Foxglove server, for the user.
+    pub fn addr(&self) -> SocketAddr {
+        crate::bridge::shown_addr(self.bridge.as_ref(), self.server.addr())
     }
 
     /// Stops the viewer node and the server.
     pub fn stop(mut self) {
+        self.bridge = None;
         self.shutdown.request();
         if let Some(t) = self.thread.take() {
             let _ = t.join();
@@ -102,8 +110,10 @@ pub fn start_live(args: &ViewArgs) -> Result<Background> {
             }
         })
         .context("starting the viewer thread")?;
+    let bridge = crate::bridge::Inner::from_env(server.addr());
     Ok(Background {
         server,
+        bridge,
         shutdown,
         thread: Some(thread),
     })
@@ -124,15 +134,16 @@ pub fn run(args: ViewArgs) -> Result<()> {
                 ..ServerOptions::default()
             },
         )?;
+        // Before the line below, which tells the user (and tests) that the replay is up.
+        let shutdown = hoppy_ros::Shutdown::install_signal_handlers()?;
+        let bridge = crate::bridge::Inner::from_env(server.addr());
+        let shown = crate::bridge::shown_addr(bridge.as_ref(), server.addr());
         eprintln!(
-            "hoppy view: replaying {} ({} messages) at {}x on {}  (Foxglove: ws://{})",
+            "hoppy view: replaying {} ({} messages) at {}x on http://{shown}/  (Foxglove: ws://{shown})",
             bag.display(),
             replay.len(),
             args.rate,
-            server.url(),
-            server.addr()
         );
-        let shutdown = hoppy_ros::Shutdown::install_signal_handlers()?;
         let stop = AtomicBool::new(false);
         std::thread::scope(|s| -> Result<()> {
             let player = s.spawn(|| replay.play(&hub, args.rate, args.looping, &stop));
@@ -145,6 +156,7 @@ pub fn run(args: ViewArgs) -> Result<()> {
                 Err(_) => bail!("the replay thread panicked"),
             }
         })?;
+        drop(bridge);
         server.stop();
         return Ok(());
     }
@@ -160,16 +172,15 @@ pub fn run(args: ViewArgs) -> Result<()> {
     let node = NodeBuilder::from_args(["hoppy_view"], "hoppy_view")?
         .build()
         .context("starting the viewer node")?;
-    eprintln!(
-        "hoppy view: open {}  (Foxglove: ws://{}); Ctrl-C stops",
-        server.url(),
-        server.addr()
-    );
+    let bridge = crate::bridge::Inner::from_env(server.addr());
+    let shown = crate::bridge::shown_addr(bridge.as_ref(), server.addr());
+    eprintln!("hoppy view: open http://{shown}/  (Foxglove: ws://{shown}); Ctrl-C stops");
     let opts = LiveOptions {
         controller: args.controller.clone(),
         controls: !args.read_only,
     };
     live::run(node, hub, &opts)?;
+    drop(bridge);
     server.stop();
     Ok(())
 }
