@@ -315,6 +315,33 @@ fn foxglove_hello(addr: SocketAddr) -> (Vec<String>, Vec<String>) {
     (ops, topics)
 }
 
+/// The network namespace (its `/proc/PID/ns/net` link) of each process whose command line
+/// has every one of `words`, `view-bridge` or not.
+fn namespaces_of(words: &[&str]) -> Vec<(bool, String)> {
+    let mut found = Vec::new();
+    for e in std::fs::read_dir("/proc").unwrap().flatten() {
+        let dir = e.path();
+        let Ok(cmd) = std::fs::read(dir.join("cmdline")) else {
+            continue;
+        };
+        let args: Vec<String> = cmd
+            .split(|b| *b == 0)
+            .map(|a| String::from_utf8_lossy(a).into_owned())
+            .collect();
+        if !args.first().is_some_and(|a| a.ends_with("/hoppy")) {
+            continue;
+        }
+        if !words.iter().all(|w| args.iter().any(|a| a == w)) {
+            continue;
+        }
+        if let Ok(ns) = std::fs::read_link(dir.join("ns/net")) {
+            let bridge = args.iter().any(|a| a == "view-bridge");
+            found.push((bridge, ns.display().to_string()));
+        }
+    }
+    found
+}
+
 #[test]
 fn the_view_answers_on_this_loopback_through_the_wrapper() {
     let sb = Sandbox::new("through");
@@ -324,6 +351,16 @@ fn the_view_answers_on_this_loopback_through_the_wrapper() {
     assert_eq!(url, format!("http://127.0.0.1:{port}/"));
     let sockets = sb.sockets();
     assert_eq!(sockets.len(), 1, "{:?}", sb.leftovers());
+    // The bridge shares this namespace; the hoppy serving the view is in another one.
+    let ours = std::fs::read_link("/proc/self/ns/net")
+        .unwrap()
+        .display()
+        .to_string();
+    let procs = namespaces_of(&["--bag", sb.bag.to_str().unwrap()]);
+    assert_eq!(procs.len(), 2, "{procs:?}");
+    for (bridge, ns) in &procs {
+        assert_eq!(*bridge, *ns == ours, "{procs:?} (ours {ours})");
+    }
 
     let (status, body) = get_page(addr_of(&url));
     assert!(status.starts_with("HTTP/1.1 200"), "{status}");
@@ -452,5 +489,41 @@ fn the_exit_code_is_hoppys_and_commands_without_a_view_pass_through() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    assert!(sb.leftovers().is_empty(), "{:?}", sb.leftovers());
+}
+
+/// `run --view` through the wrapper: simulator and controller in the nested namespace, the
+/// view on this loopback at the printed URL. Needs the node binaries next to `hoppy`
+/// (`cargo build --release --bins`), as the other closed-loop tests.
+#[test]
+fn run_view_is_reachable_at_the_printed_url() {
+    let sb = Sandbox::new("run");
+    let mut run =
+        Running::start(sb.hoppy(&["run", "--view", "--view-port", "0", "--duration", "60"]));
+    let line = run.line_with("hoppy run: live view on");
+    let start = line.find("http://").expect("a URL");
+    let url = line[start..].split_whitespace().next().unwrap().to_string();
+    assert!(
+        line.contains(&format!("(Foxglove: ws://{})", addr_of(&url))),
+        "{line}"
+    );
+    let (status, body) = get_page(addr_of(&url));
+    assert!(status.starts_with("HTTP/1.1 200"), "{status}");
+    assert!(body.contains("HOPPY live view"));
+    let (ops, _) = foxglove_hello(addr_of(&url));
+    assert_eq!(ops[0], "serverInfo", "{ops:?}");
+    assert_eq!(sb.sockets().len(), 1);
+    // Ctrl-C (here: SIGINT to the wrapper) ends a view run normally, with its table.
+    run.signal(Signal::SIGINT);
+    let mut stdout = String::new();
+    run.child
+        .stdout
+        .take()
+        .unwrap()
+        .read_to_string(&mut stdout)
+        .unwrap();
+    let (status, lines) = run.wait();
+    assert!(status.success(), "{status}: {lines:#?}");
+    assert!(stdout.contains("mean apex hip height"), "{stdout}");
     assert!(sb.leftovers().is_empty(), "{:?}", sb.leftovers());
 }
