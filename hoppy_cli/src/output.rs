@@ -25,7 +25,9 @@ pub struct Summary {
     pub hops_completed: usize,
     /// Simulated time (s).
     pub sim_time_s: f64,
-    /// Mean forward speed over the run: gantry angle travelled times boom radius over time (m/s).
+    /// Mean forward speed over the run: gantry angle travelled times boom radius over time,
+    /// positive forward as the controller's speed command (m/s). The hop table's speeds are
+    /// `dq1 * R` as in the original simulator, negative forward.
     pub mean_speed_mps: f64,
     /// Mean stance duration over completed hops (s).
     pub mean_stance_s: f64,
@@ -81,7 +83,7 @@ impl Summary {
         Self::from_table(
             hops,
             final_state.t,
-            final_state.q()[0] * boom_radius / t,
+            -final_state.q()[0] * boom_radius / t,
             final_state.energy().electrical / done,
             wall_time_s,
         )
@@ -156,7 +158,7 @@ pub fn write_hops(
                 "{} hops in {:.3} s simulated ({:.3} s wall, {:.1}x real time)",
                 s.hops_completed, s.sim_time_s, s.wall_time_s, s.real_time_factor
             )?;
-            writeln!(out, "mean speed          {:8.3} m/s", s.mean_speed_mps)?;
+            writeln!(out, "mean forward speed  {:8.3} m/s", s.mean_speed_mps)?;
             writeln!(out, "mean stance time    {:8.3} s", s.mean_stance_s)?;
             writeln!(
                 out,
@@ -171,4 +173,27 @@ pub fn write_hops(
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hoppy_sim_node::SimState;
+
+    #[test]
+    fn the_mean_speed_is_positive_when_hoppy_hops_forward() {
+        // Forward is decreasing boom yaw: after 2 s at -0.5 rad on a 1.2 m boom, 0.3 m/s.
+        let mut end = SimState::new([-0.5, 0.0, 1.0, -1.5], [0.0; 4]);
+        end.t = 2.0;
+        let s = Summary::from_run(&[], &end, 1.2, 1.0);
+        assert!(
+            (s.mean_speed_mps - 0.3).abs() < 1e-12,
+            "{}",
+            s.mean_speed_mps
+        );
+        let mut text = Vec::new();
+        write_hops(&mut text, Format::Table, &[], &s).expect("write");
+        let text = String::from_utf8(text).expect("utf8");
+        assert!(text.contains("mean forward speed     0.300 m/s"), "{text}");
+    }
 }

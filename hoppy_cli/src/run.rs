@@ -469,7 +469,8 @@ pub fn run(args: RunArgs) -> Result<()> {
     table.dedup_by_key(|h| h.hop);
     // As the in-process run: distance along the boom over the simulated time.
     let (sim_time, mean_speed) = match status {
-        Some(s) if s.sim_time_s > 0.0 => (s.sim_time_s, s.distance_m / s.sim_time_s),
+        // The boom arc is negative forward (q1 decreases as HOPPY hops ahead).
+        Some(s) if s.sim_time_s > 0.0 => (s.sim_time_s, -s.distance_m / s.sim_time_s),
         _ => (0.0, f64::NAN),
     };
     let n = table.len().max(1) as f64;

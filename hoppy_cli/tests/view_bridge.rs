@@ -513,7 +513,9 @@ fn run_view_is_reachable_at_the_printed_url() {
     let (ops, _) = foxglove_hello(addr_of(&url));
     assert_eq!(ops[0], "serverInfo", "{ops:?}");
     assert_eq!(sb.sockets().len(), 1);
-    // Ctrl-C (here: SIGINT to the wrapper) ends a view run normally, with its table.
+    // Let it hop a while (realtime), then Ctrl-C (here: SIGINT to the wrapper) ends the view
+    // run normally, with its table.
+    std::thread::sleep(std::time::Duration::from_secs(3));
     run.signal(Signal::SIGINT);
     let mut stdout = String::new();
     run.child
@@ -525,5 +527,14 @@ fn run_view_is_reachable_at_the_printed_url() {
     let (status, lines) = run.wait();
     assert!(status.success(), "{status}: {lines:#?}");
     assert!(stdout.contains("mean apex hip height"), "{stdout}");
+    // The interrupted simulator still reports how far it got: simulated time and a speed.
+    let simulated: f64 = stdout
+        .split(" s simulated")
+        .next()
+        .and_then(|head| head.rsplit(' ').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no simulated time in {stdout}"));
+    assert!(simulated > 0.0, "{stdout}");
+    assert!(!stdout.contains("NaN"), "{stdout}");
     assert!(sb.leftovers().is_empty(), "{:?}", sb.leftovers());
 }

@@ -35,6 +35,8 @@ const FIRST_COMMAND_RESEND: Duration = Duration::from_millis(20);
 /// After the last step: how long the reliable writers get to deliver the last hop summary
 /// and diagnostics before the participant goes away (cut short by a shutdown request).
 const FINAL_LINGER: Duration = Duration::from_millis(300);
+/// How long an interrupted simulator waits for its last diagnostics to be delivered.
+const INTERRUPT_LINGER: Duration = Duration::from_millis(100);
 const ACTUATED: [&str; 2] = ["hip_joint", "knee_joint"];
 
 /// How the simulation advances.
@@ -641,6 +643,10 @@ fn step_loop(
     let mut last_liftoff: Option<(f64, f64, f64)> = None;
     loop {
         if node.shutdown_requested() {
+            // Interrupted (Ctrl-C): the run's final state, so that a supervisor such as
+            // `hoppy run --view` can still report the distance and simulated time.
+            publish_diagnostics(io, stats, stepper, wall_start)?;
+            std::thread::sleep(INTERRUPT_LINGER);
             return Ok(());
         }
         // Kicks, resets and pauses (a pause shifts the wall-clock schedule).
