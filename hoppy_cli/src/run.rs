@@ -291,21 +291,35 @@ pub fn run(args: RunArgs) -> Result<()> {
     let mut tap_socket = None;
     let recorder = match &args.record {
         Some(dir) => {
-            // No use_sim_time: the recorder takes the simulated time from the tap.
-            let node = NodeBuilder::from_args(["hoppy_run"], "hoppy_run_recorder")?
+            // The simulator's 1 kHz topics come through its recording tap, not DDS (a DDS
+            // reader of every sample delays the loop: measured, README). A socket path longer
+            // than the system allows (a long TMPDIR) falls back to reading them over DDS.
+            let socket = log_dir.join("record_tap.sock");
+            let listener = match crate::record::bind_tap(&socket) {
+                Ok(l) => {
+                    tap_socket = Some(socket);
+                    Some(l)
+                }
+                Err(e) => {
+                    tracing::warn!(error = %format!("{e:#}"), "recording over DDS instead");
+                    None
+                }
+            };
+            // With the tap the recorder takes the simulated time from it; without, from
+            // /clock.
+            let mut ros_args = vec!["hoppy_run".to_string()];
+            if listener.is_none() {
+                ros_args.extend(["--ros-args", "-p", "use_sim_time:=true"].map(String::from));
+            }
+            let node = NodeBuilder::from_args(ros_args, "hoppy_run_recorder")?
                 .build()
                 .context("starting the recorder node")?;
-            // The simulator's 1 kHz topics come through its recording tap, not DDS (a DDS
-            // reader of every sample delays the loop: measured, README).
-            let socket = log_dir.join("record_tap.sock");
-            let listener = crate::record::bind_tap(&socket)?;
-            tap_socket = Some(socket);
             Some(Recorder::start(
                 node,
                 dir.clone(),
                 &[],
                 writer_options("zstd", None, None)?,
-                Some(listener),
+                listener,
             )?)
         }
         None => None,
