@@ -9,6 +9,7 @@ mod output;
 mod record;
 mod run;
 mod sim;
+mod tap_source;
 mod view;
 
 use clap::{Parser, Subcommand};

@@ -8,9 +8,9 @@
 //! simulator's recording tap (`hoppy_ros::tap`, a Unix socket): a DDS reader of each of them
 //! would be one more reliable reader of every sample, which delays the loop (measured, README).
 
-use std::os::unix::net::{UnixListener, UnixStream};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::TryRecvError;
 use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -26,6 +26,8 @@ use hoppy_ros::msgs::std_msgs;
 use hoppy_ros::msgs::tf2_msgs::TFMessage;
 use hoppy_ros::msgs::{Contact, HopSummary, MotorVoltage, RosMessage};
 use hoppy_ros::{qos, Node, Subscription};
+
+use crate::tap_source::{TapFeed, TapSource, TAPPED};
 
 /// Arguments of `hoppy record`.
 #[derive(Debug, Args)]
@@ -58,22 +60,6 @@ pub struct RecordArgs {
     /// instead of reading them over DDS; log times are then the simulated time. Empty: none.
     #[arg(long, value_name = "SOCKET")]
     pub tap: Option<PathBuf>,
-}
-
-/// Listens on `path` for a recording tap, replacing a stale socket file left by a recorder
-/// that died (but not one that is still listening).
-pub fn bind_tap(path: &std::path::Path) -> Result<UnixListener> {
-    if path.exists() {
-        if UnixStream::connect(path).is_ok() {
-            bail!(
-                "recording tap socket {} is in use by another recorder",
-                path.display()
-            );
-        }
-        std::fs::remove_file(path)
-            .with_context(|| format!("removing the stale socket {}", path.display()))?;
-    }
-    UnixListener::bind(path).with_context(|| format!("recording tap socket {}", path.display()))
 }
 
 /// A subscription that turns its messages into bag records.
@@ -159,15 +145,6 @@ fn tap<T: RosMessage>(
     })))
 }
 
-/// The simulator's topics that `hoppy run --record` takes from its recording tap.
-pub const TAPPED: [&str; 5] = [
-    "/joint_states",
-    "/contact",
-    "/clock",
-    "/tf",
-    "/motor_voltage",
-];
-
 fn open_tap(
     node: &mut Node,
     bag: &mut BagWriter,
@@ -197,11 +174,9 @@ fn open_tap(
 
 /// The recorder's end of a recording tap.
 struct TapInput {
-    listener: UnixListener,
-    conn: Option<UnixStream>,
-    /// The node closed the stream (or a corrupt stream was abandoned).
+    feed: TapFeed,
+    /// The tap's stream ended.
     ended: bool,
-    buf: Vec<u8>,
     topics: Vec<String>,
     stop_seen: Option<Instant>,
     /// Latest log time seen on the tap (ns).
@@ -212,12 +187,10 @@ struct TapInput {
 const TAP_END_WAIT: Duration = Duration::from_secs(3);
 
 impl TapInput {
-    fn new(listener: UnixListener, topics: Vec<String>) -> Self {
+    fn new(feed: TapFeed, topics: Vec<String>) -> Self {
         TapInput {
-            listener,
-            conn: None,
+            feed,
             ended: false,
-            buf: Vec::new(),
             topics,
             stop_seen: None,
             latest_ns: 0,
@@ -226,43 +199,25 @@ impl TapInput {
 
     /// Whether the stopping recorder should still wait for the tap's end.
     fn open(&mut self, stopping: bool) -> bool {
-        if !stopping || self.ended || self.conn.is_none() {
+        if !stopping || self.ended || !self.feed.connected() {
             return false;
         }
         let since = *self.stop_seen.get_or_insert_with(Instant::now);
         since.elapsed() < TAP_END_WAIT
     }
 
-    /// Writes every complete sample that has arrived; returns how many.
+    /// Writes every sample that has arrived; returns how many.
     fn drain(&mut self, bag: &mut BagWriter) -> Result<usize> {
-        if self.ended {
-            return Ok(0);
-        }
-        if self.conn.is_none() {
-            match self.listener.accept() {
-                Ok((c, _)) => {
-                    c.set_nonblocking(true).context("recording tap stream")?;
-                    self.conn = Some(c);
-                }
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => return Ok(0),
-                Err(e) => return Err(e).context("accepting the recording tap"),
-            }
-        }
-        let Some(conn) = self.conn.as_mut() else {
-            return Ok(0);
-        };
-        let open = hoppy_ros::tap::read_available(conn, &mut self.buf)
-            .context("reading the recording tap")?;
-        let frames = match hoppy_ros::tap::take_frames(&mut self.buf) {
-            Ok(f) => f,
-            Err(e) => {
-                tracing::error!(%e, "recording tap stream corrupt: its topics stop here");
-                self.ended = true;
-                return Ok(0);
-            }
-        };
         let mut n = 0;
-        for f in &frames {
+        while !self.ended {
+            let f = match self.feed.frames.try_recv() {
+                Ok(f) => f,
+                Err(TryRecvError::Empty) => break,
+                Err(TryRecvError::Disconnected) => {
+                    self.ended = true;
+                    break;
+                }
+            };
             if !self.topics.contains(&f.topic) {
                 tracing::warn!(topic = %f.topic, "recording tap: topic not expected, skipped");
                 continue;
@@ -270,15 +225,6 @@ impl TapInput {
             bag.write_with_publish_time(&f.topic, f.log_ns, f.publish_ns, &f.cdr)?;
             self.latest_ns = self.latest_ns.max(f.log_ns);
             n += 1;
-        }
-        if !open {
-            self.ended = true;
-            if !self.buf.is_empty() {
-                tracing::warn!(
-                    bytes = self.buf.len(),
-                    "recording tap ended inside a sample: it is lost"
-                );
-            }
         }
         Ok(n)
     }
@@ -301,7 +247,7 @@ impl Recorder {
         dir: PathBuf,
         topics: &[String],
         options: WriterOptions,
-        tap: Option<UnixListener>,
+        tap: Option<TapFeed>,
     ) -> Result<Recorder> {
         let mut bag = BagWriter::create(&dir, options)
             .with_context(|| format!("creating bag {}", dir.display()))?;
@@ -319,15 +265,7 @@ impl Recorder {
             }
             taps.extend(open_tap(&mut node, &mut bag, t, from_tap)?);
         }
-        let mut tap = match tap {
-            Some(listener) => {
-                listener
-                    .set_nonblocking(true)
-                    .context("recording tap socket")?;
-                Some(TapInput::new(listener, tapped))
-            }
-            None => None,
-        };
+        let mut tap = tap.map(|feed| TapInput::new(feed, tapped));
         let stop = Arc::new(AtomicBool::new(false));
         let flag = stop.clone();
         let thread = std::thread::Builder::new()
@@ -449,8 +387,15 @@ pub fn run(args: RecordArgs) -> Result<()> {
         .context("starting the recorder node")?;
     let shutdown = node.shutdown();
     let tap_path = args.tap.filter(|p| !p.as_os_str().is_empty());
-    let listener = tap_path.as_deref().map(bind_tap).transpose()?;
-    let recorder = Recorder::start(node, dir.clone(), &args.topics, options, listener)?;
+    let (feed, reader) = match tap_path.as_deref() {
+        Some(p) => {
+            let mut source = TapSource::listen(p)?;
+            let feed = source.lossless_feed();
+            (Some(feed), Some(source.start()?))
+        }
+        None => (None, None),
+    };
+    let recorder = Recorder::start(node, dir.clone(), &args.topics, options, feed)?;
     if let Some(p) = &tap_path {
         eprintln!(
             "hoppy record: taking {} from the recording tap at {}",
@@ -472,6 +417,7 @@ pub fn run(args: RecordArgs) -> Result<()> {
         shutdown.wait_timeout(Duration::from_millis(100));
     }
     let n = recorder.finish();
+    drop(reader);
     if let Some(p) = &tap_path {
         let _ = std::fs::remove_file(p);
     }

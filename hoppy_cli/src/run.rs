@@ -16,6 +16,7 @@ use hoppy_sim_node::{FidelityMode, HopRecord};
 
 use crate::output::{self, Format, Summary};
 use crate::record::{writer_options, Recorder};
+use crate::tap_source::TapSource;
 
 /// Arguments of `hoppy run`.
 #[derive(Debug, Args)]
@@ -288,27 +289,33 @@ pub fn run(args: RunArgs) -> Result<()> {
         .context("starting the monitor node")?;
     let summaries = monitor.subscription::<HopSummary>("/hop_summary", qos::DEFAULT)?;
     let diagnostics = monitor.subscription::<DiagnosticArray>("/diagnostics", qos::DEFAULT)?;
-    let mut tap_socket = None;
+    // The simulator's 1 kHz topics reach the recorder and the view through its recording tap,
+    // not DDS (each DDS reader of every sample delays the loop: measured, README). A socket
+    // path longer than the system allows (a long TMPDIR) falls back to DDS.
+    let mut tap = if args.record.is_some() || args.view {
+        let socket = log_dir.join("tap.sock");
+        match TapSource::listen(&socket) {
+            Ok(t) => Some(t),
+            Err(e) => {
+                tracing::warn!(error = %format!("{e:#}"), "no recording tap: reading over DDS");
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let tap_socket = tap.as_ref().map(|t| t.path().to_path_buf());
+    let view_feed = match (&mut tap, args.view) {
+        (Some(t), true) => Some(t.lossy_feed()),
+        _ => None,
+    };
     let recorder = match &args.record {
         Some(dir) => {
-            // The simulator's 1 kHz topics come through its recording tap, not DDS (a DDS
-            // reader of every sample delays the loop: measured, README). A socket path longer
-            // than the system allows (a long TMPDIR) falls back to reading them over DDS.
-            let socket = log_dir.join("record_tap.sock");
-            let listener = match crate::record::bind_tap(&socket) {
-                Ok(l) => {
-                    tap_socket = Some(socket);
-                    Some(l)
-                }
-                Err(e) => {
-                    tracing::warn!(error = %format!("{e:#}"), "recording over DDS instead");
-                    None
-                }
-            };
+            let feed = tap.as_mut().map(TapSource::lossless_feed);
             // With the tap the recorder takes the simulated time from it; without, from
             // /clock.
             let mut ros_args = vec!["hoppy_run".to_string()];
-            if listener.is_none() {
+            if feed.is_none() {
                 ros_args.extend(["--ros-args", "-p", "use_sim_time:=true"].map(String::from));
             }
             let node = NodeBuilder::from_args(ros_args, "hoppy_run_recorder")?
@@ -319,11 +326,12 @@ pub fn run(args: RunArgs) -> Result<()> {
                 dir.clone(),
                 &[],
                 writer_options("zstd", None, None)?,
-                listener,
+                feed,
             )?)
         }
         None => None,
     };
+    let _tap_reader = tap.map(TapSource::start).transpose()?;
 
     let mode = match args.mode {
         FidelityMode::Reference => "reference",
@@ -355,15 +363,18 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let mut sim = spawn_node("sim", &sim_exe, &sim_params, &log_dir, args.verbose)?;
     let viewer = if args.view {
-        let v = crate::view::start_live(&crate::view::ViewArgs {
-            port: args.view_port,
-            addr: std::net::IpAddr::from([127, 0, 0, 1]),
-            bag: None,
-            rate: 1.0,
-            looping: false,
-            controller: "/hoppy_controller".into(),
-            read_only: false,
-        })?;
+        let v = crate::view::start_live(
+            &crate::view::ViewArgs {
+                port: args.view_port,
+                addr: std::net::IpAddr::from([127, 0, 0, 1]),
+                bag: None,
+                rate: 1.0,
+                looping: false,
+                controller: "/hoppy_controller".into(),
+                read_only: false,
+            },
+            view_feed,
+        )?;
         eprintln!(
             "hoppy run: live view on {}  (Foxglove: ws://{})",
             v.url(),

@@ -12,6 +12,8 @@ use clap::Args;
 use hoppy_ros::NodeBuilder;
 use hoppy_view::{live, LiveOptions, Replay, Server, ServerOptions};
 
+use crate::tap_source::TapFeed;
+
 /// Default port of the page and the Foxglove server (Foxglove's usual one).
 pub const DEFAULT_PORT: u16 = 8765;
 
@@ -82,7 +84,8 @@ fn default_localhost() {
 }
 
 /// Starts the live viewer in the background: its node (signals left to the caller) and server.
-pub fn start_live(args: &ViewArgs) -> Result<Background> {
+/// With `tap`, the simulator's 1 kHz topics come from its recording tap instead of DDS.
+pub fn start_live(args: &ViewArgs, tap: Option<TapFeed>) -> Result<Background> {
     default_localhost();
     let hub = live::live_hub()?;
     let server = Server::start(
@@ -105,7 +108,8 @@ pub fn start_live(args: &ViewArgs) -> Result<Background> {
     let thread = std::thread::Builder::new()
         .name("view-live".into())
         .spawn(move || {
-            if let Err(e) = live::run(node, hub, &opts) {
+            let tapped = tap.map(|t| t.frames);
+            if let Err(e) = live::run_with_tap(node, hub, &opts, tapped) {
                 tracing::error!(error = %e, "viewer node failed");
             }
         })

@@ -6,7 +6,7 @@
 //! every reader is best-effort or keeps a bounded history, so a slow viewer loses samples
 //! instead of holding up a publisher.
 
-use std::sync::mpsc::{Receiver, SyncSender, TryRecvError};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, SyncSender, TryRecvError};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -16,6 +16,7 @@ use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{Bool, Float64, String as RosString};
 use hoppy_ros::msgs::tf2_msgs::TFMessage;
 use hoppy_ros::msgs::{Contact, HopSummary, MotorVoltage, RosMessage};
+use hoppy_ros::tap::TapFrame;
 use hoppy_ros::{qos, Node, ParamValue, Publisher, QosProfile, Subscription};
 
 use crate::hub::{Control, Hub};
@@ -130,27 +131,55 @@ struct Outputs {
 }
 
 /// Runs the live source until the node's shutdown is requested.
-pub fn run(mut node: Node, hub: Arc<Hub>, opts: &LiveOptions) -> Result<()> {
-    let joints = node.subscription::<JointState>("/joint_states", qos::SENSOR_DATA)?;
-    let taps: Vec<Box<dyn Tap>> = vec![
-        tap::<Contact>(&mut node, "/contact", qos::SENSOR_DATA, |m| {
-            ns(&m.header.stamp)
-        })?,
-        tap::<TFMessage>(&mut node, "/tf", qos::TF, |m| {
-            m.transforms.first().and_then(|t| ns(&t.header.stamp))
-        })?,
+pub fn run(node: Node, hub: Arc<Hub>, opts: &LiveOptions) -> Result<()> {
+    run_with_tap(node, hub, opts, None)
+}
+
+/// The simulator's topics a recording tap (`hoppy_ros::tap`) carries, which [`run_with_tap`]
+/// then does not read over DDS.
+pub const TAPPED: &[&str] = &["/joint_states", "/contact", "/tf", "/motor_voltage"];
+
+/// As [`run`]; with `tapped`, the [`TAPPED`] topics come from the simulator's recording tap
+/// (samples as CDR, in order; the sender drops what this viewer cannot keep up with) instead
+/// of DDS readers of every 1 kHz sample, which delay the simulator's loop.
+pub fn run_with_tap(
+    mut node: Node,
+    hub: Arc<Hub>,
+    opts: &LiveOptions,
+    tapped: Option<Receiver<TapFrame>>,
+) -> Result<()> {
+    let over_dds = tapped.is_none();
+    let joints = match over_dds {
+        true => Some(node.subscription::<JointState>("/joint_states", qos::SENSOR_DATA)?),
+        false => None,
+    };
+    let mut taps: Vec<Box<dyn Tap>> = vec![
         tap::<RosString>(&mut node, "/robot_description", qos::LATCHED, |_| None)?,
         tap::<HopSummary>(&mut node, "/hop_summary", qos::DEFAULT, |m| {
             ns(&m.header.stamp)
         })?,
         tap::<Float64>(&mut node, "/cmd_speed", qos::DEFAULT, |_| None)?,
-        tap::<MotorVoltage>(&mut node, "/motor_voltage", qos::SENSOR_DATA, |m| {
-            ns(&m.header.stamp)
-        })?,
         tap::<DiagnosticArray>(&mut node, "/diagnostics", qos::DEFAULT, |m| {
             ns(&m.header.stamp)
         })?,
     ];
+    if over_dds {
+        taps.push(tap::<Contact>(
+            &mut node,
+            "/contact",
+            qos::SENSOR_DATA,
+            |m| ns(&m.header.stamp),
+        )?);
+        taps.push(tap::<TFMessage>(&mut node, "/tf", qos::TF, |m| {
+            m.transforms.first().and_then(|t| ns(&t.header.stamp))
+        })?);
+        taps.push(tap::<MotorVoltage>(
+            &mut node,
+            "/motor_voltage",
+            qos::SENSOR_DATA,
+            |m| ns(&m.header.stamp),
+        )?);
+    }
     let (ctl_tx, ctl_rx) = std::sync::mpsc::sync_channel::<Control>(64);
     let outputs = if opts.controls {
         let (ptx, prx) = std::sync::mpsc::sync_channel::<(String, f64)>(16);
@@ -174,12 +203,20 @@ pub fn run(mut node: Node, hub: Arc<Hub>, opts: &LiveOptions) -> Result<()> {
     };
     let mut feeder = Feeder::new(Arc::clone(&hub));
     tracing::info!("viewer node up; waiting for /joint_states");
+    let mut tap_open = tapped.is_some();
     while !node.shutdown_requested() {
-        if let Some(js) = joints.wait(WAIT)? {
-            feed_joint_state(&mut feeder, &js);
-            while let Some(js) = joints.take()? {
+        if let Some(joints) = &joints {
+            if let Some(js) = joints.wait(WAIT)? {
                 feed_joint_state(&mut feeder, &js);
+                while let Some(js) = joints.take()? {
+                    feed_joint_state(&mut feeder, &js);
+                }
             }
+        } else if let Some(rx) = tapped.as_ref().filter(|_| tap_open) {
+            tap_open = feed_tapped(&mut feeder, rx);
+        } else {
+            // The simulator's tap has ended: only the DDS topics are left.
+            std::thread::sleep(WAIT);
         }
         for t in &taps {
             t.drain(&mut feeder)?;
@@ -190,6 +227,28 @@ pub fn run(mut node: Node, hub: Arc<Hub>, opts: &LiveOptions) -> Result<()> {
     }
     hub.set_controls(None);
     Ok(())
+}
+
+/// Feeds what the tap has (waiting up to [`WAIT`] for the first sample); false once the tap
+/// has ended.
+fn feed_tapped(feeder: &mut Feeder, rx: &Receiver<TapFrame>) -> bool {
+    let mut next = rx.recv_timeout(WAIT).map_err(|e| match e {
+        RecvTimeoutError::Timeout => TryRecvError::Empty,
+        RecvTimeoutError::Disconnected => TryRecvError::Disconnected,
+    });
+    loop {
+        match next {
+            Ok(f) => {
+                if let Some((topic, type_name)) = TOPICS.iter().find(|(t, _)| *t == f.topic) {
+                    // The tap's log time is the sample's own stamp (the simulator's step).
+                    feeder.feed(topic, type_name, f.log_ns, f.cdr.into());
+                }
+            }
+            Err(TryRecvError::Empty) => return true,
+            Err(TryRecvError::Disconnected) => return false,
+        }
+        next = rx.try_recv();
+    }
 }
 
 fn feed_joint_state(feeder: &mut Feeder, js: &JointState) {
