@@ -44,13 +44,12 @@
        string is never true. -->
   <set_parameters_from_file filename="$(var params_file)" unless="$(equals x$(var params_file) x)"/>
 
-  <!-- With the simulator, the recorder takes the 1 kHz topics through the simulator's
-       recording tap (a Unix socket; the simulator connects when the recorder listens) instead
-       of being one more DDS reader of every sample, which delays the loop (measured, README).
-       Empty with the robot: everything comes over DDS. -->
+  <!-- The recorder takes the 1 kHz topics through the source's recording tap (a Unix socket;
+       the simulator or driver connects when the recorder listens) instead of being one more
+       DDS reader of every sample, which delays the loop (measured, README). -->
   <let name="record_tap" value=""/>
   <let name="record_tap" value="$(env XDG_RUNTIME_DIR /tmp)/hoppy_record_tap_$(env ROS_DOMAIN_ID 0).sock"
-       if="$(and $(var record) $(equals $(var source) sim))"/>
+       if="$(var record)"/>
 
   <!-- The recorder first, so that it is subscribed when the nodes start publishing. -->
   <executable cmd="$(exec-in-pkg hoppy hoppy_cli) record -a --tap=$(var record_tap)" name="hoppy_record" output="screen" on_exit="shutdown"
@@ -72,6 +71,7 @@
   <node pkg="hoppy_driver_node" exec="hoppy_driver_node" name="hoppy_driver" output="screen" on_exit="shutdown"
         if="$(equals $(var source) hardware)">
     <param name="port" value="$(var port)" type="str"/>
+    <param name="tap_socket" value="$(var record_tap)" type="str"/>
   </node>
 
   <node pkg="hoppy_controller_node" exec="hoppy_controller_node" name="hoppy_controller" output="screen" on_exit="shutdown">

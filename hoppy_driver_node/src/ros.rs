@@ -13,7 +13,8 @@ use hoppy_ros::msgs::builtin_interfaces::Time;
 use hoppy_ros::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{self, Header};
-use hoppy_ros::msgs::{Contact, MotorVoltage};
+use hoppy_ros::msgs::{Contact, MotorVoltage, RosMessage};
+use hoppy_ros::tap::Tap;
 use hoppy_ros::{qos, Node, ParamDecl, ParamKind};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -44,6 +45,9 @@ pub struct NodeOptions {
     /// How long to wait for the controller's answer to the samples just published before
     /// reading the port again, s (0: do not wait).
     pub answer_wait_s: f64,
+    /// Unix socket of a recorder to copy `/joint_states`, `/contact` and the received
+    /// `/motor_voltage` to (`hoppy_ros::tap`) instead of it reading them over DDS; empty: none.
+    pub tap_socket: String,
 }
 
 /// Declares every parameter (all read-only: set them with `-p` or `--params-file`) and
@@ -246,6 +250,13 @@ pub fn declare_params(node: &Node) -> Result<(DriverParams, NodeOptions)> {
             "after publishing samples, wait this long for the controller's command and send it \
              at once (s; 0: pick it up at the next serial read, a control period later)",
         )?,
+        tap_socket: declare(
+            node,
+            "tap_socket",
+            String::new(),
+            "Unix socket of a recorder (hoppy record --tap) to copy /joint_states, /contact and \
+             the received /motor_voltage to instead of DDS; empty: none",
+        )?,
     };
     if !(opts.answer_wait_s.is_finite() && (0.0..=0.1).contains(&opts.answer_wait_s)) {
         bail!(
@@ -357,6 +368,21 @@ pub fn run(mut node: Node) -> Result<()> {
     let mut auto_enable = opts.auto_enable;
     let mut last_stamp_ns = i64::MIN;
     let answer_wait = Duration::from_secs_f64(opts.answer_wait_s);
+    // A launch starts the recorder and us in any order: connect when it listens.
+    let tap = if opts.tap_socket.is_empty() {
+        None
+    } else {
+        info!(socket = %opts.tap_socket, "samples copied to the recorder's tap");
+        Some(Tap::connect_when_ready(std::path::Path::new(
+            &opts.tap_socket,
+        ))?)
+    };
+    let tap_command = |msg: &MotorVoltage| {
+        if let Some(t) = &tap {
+            let now = ros_clock.now_nanos().max(0) as u64;
+            t.record(volt_sub.topic(), now, wall_ns(), msg);
+        }
+    };
 
     while !node.shutdown_requested() {
         let samples = link.step(&mono);
@@ -365,13 +391,14 @@ pub fn run(mut node: Node) -> Result<()> {
         let mut last_published = None;
         for s in &samples {
             let stamp = sample_stamp(&mut last_stamp_ns, now_ns, newest_mcu_ns, s.mcu_time_ns);
-            publish_sample(&js_pub, &contact_pub, s, Time::from_nanos(stamp));
+            publish_sample(&js_pub, &contact_pub, tap.as_ref(), s, stamp);
             last_published = Some(stamp);
         }
         // Only an enabled robot gets answers worth waiting for.
         let awaited =
             last_published.filter(|_| answer_wait > Duration::ZERO && link.core().enabled());
         while let Some(msg) = volt_sub.take()? {
+            tap_command(&msg);
             let now = mono.now_ns();
             link.core_mut().set_command(now, volts_of(&msg));
         }
@@ -389,6 +416,7 @@ pub fn run(mut node: Node) -> Result<()> {
                 let Some(msg) = volt_sub.wait(left)? else {
                     break;
                 };
+                tap_command(&msg);
                 link.core_mut().set_command(mono.now_ns(), volts_of(&msg));
                 if msg.header.stamp.to_nanos() >= newest {
                     break;
@@ -466,20 +494,37 @@ fn handle_command(link: &mut DriverLink<SerialConnector>, now: u64, cmd: &str) {
     }
 }
 
+fn wall_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
+/// Publishes `msg`, and gives the tap a copy first (log time = the sample's stamp).
+fn send<T: RosMessage>(p: &hoppy_ros::Publisher<T>, tap: Option<&Tap>, stamp_ns: i64, msg: T) {
+    if let Some(t) = tap {
+        t.record(p.topic(), stamp_ns.max(0) as u64, wall_ns(), &msg);
+    }
+    let _ = p.publish(msg);
+}
+
 fn publish_sample(
     js: &hoppy_ros::Publisher<JointState>,
     contact: &hoppy_ros::Publisher<Contact>,
+    tap: Option<&Tap>,
     s: &SensorSample,
-    stamp: Time,
+    stamp_ns: i64,
 ) {
-    let _ = js.publish(JointState {
+    let stamp = Time::from_nanos(stamp_ns);
+    let joint_state = JointState {
         header: Header::new(stamp.clone(), ""),
         name: JOINTS.iter().map(|n| n.to_string()).collect(),
         position: s.position.to_vec(),
         velocity: s.velocity.to_vec(),
         effort: s.effort.to_vec(),
-    });
-    let _ = contact.publish(Contact {
+    };
+    send(js, tap, stamp_ns, joint_state);
+    let c = Contact {
         header: Header::new(stamp, "toe"),
         in_contact: s.in_contact,
         normal_force: f64::NAN,
@@ -490,7 +535,8 @@ fn publish_sample(
         },
         hop_index: s.hop_index,
         source: Contact::SOURCE_FOOT_SWITCH,
-    });
+    };
+    send(contact, tap, stamp_ns, c);
 }
 
 #[cfg(test)]

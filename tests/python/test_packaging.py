@@ -191,21 +191,20 @@ def test_launch_file_references_exist(target, args):
 
 @pytest.mark.parametrize("target,args", [v for v in VARIANTS if "record:=true" in v[1]],
                          ids=lambda v: v if isinstance(v, str) else " ".join(v))
-def test_launch_recorder_and_simulator_share_the_recording_tap(target, args):
-    """With the simulator the recorder listens on a tap socket and the simulator's tap_socket
-    parameter names the same socket; with the robot there is no tap (all over DDS)."""
+def test_launch_recorder_and_source_share_the_recording_tap(target, args):
+    """The recorder listens on a tap socket and the source's (simulator's or driver's)
+    tap_socket parameter names the same socket."""
     plan = dry_run(target, *args)
     rec = [p for p in plan["processes"] if p["node"] is None and p["argv"][1] == "record"]
     assert len(rec) == 1
     taps = [a for a in rec[0]["argv"] if a.startswith("--tap=")]
     assert len(taps) == 1, rec[0]["argv"]
     tap = taps[0][len("--tap="):]
-    sim = [p for p in plan["processes"] if p["node"] and p["node"]["package"] == "hoppy_sim_node"]
-    if target == "hardware":
-        assert tap == "" and not sim
-        return
     assert tap.endswith(".sock"), tap
-    files = [f["contents"] for f in plan["files"] if f["path"] in sim[0]["argv"]]
+    source = "hoppy_driver_node" if target == "hardware" else "hoppy_sim_node"
+    node = [p for p in plan["processes"] if p["node"] and p["node"]["package"] == source]
+    assert len(node) == 1
+    files = [f["contents"] for f in plan["files"] if f["path"] in node[0]["argv"]]
     assert any(f"tap_socket: '{tap}'" in c for c in files), files
 
 

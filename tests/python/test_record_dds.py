@@ -256,3 +256,44 @@ def test_launch_with_record_takes_every_step_through_the_tap(tmp_path: Path) -> 
     assert set(steps[:-1]) <= {stamp_ns(m.header) // PERIOD_NS for m in seen["/motor_voltage"]}
     # The recorder removes its socket when it stops.
     assert not list(tmp_path.glob("*.sock"))
+
+
+def test_launch_hardware_with_record_takes_the_driver_samples_through_the_tap(tmp_path: Path) -> None:
+    """`hoppy launch hardware fake_mcu:=true record:=true`: the driver's samples reach the bag
+    through its recording tap (each logged at its own stamp), with the controller's answers."""
+    domain = 40 + (os.getpid() + 19) % 40
+    bag = tmp_path / "bag"
+    params = tmp_path / "params.yaml"
+    # As hoppy_cli/tests/hardware_loop.rs: calibrated at the fake robot's start pose, enabled.
+    params.write_text("hoppy_driver:\n  ros__parameters:\n    calibration: at_startup\n"
+                      "    auto_enable: true\n    sensor_timeout_ms: 150.0\n")
+    e = env(domain)
+    e["XDG_RUNTIME_DIR"] = str(tmp_path)
+    proc = subprocess.Popen(
+        [str(binary("hoppy")), "launch", "hardware", "fake_mcu:=true",
+         f"port:={tmp_path / 'mcu'}", "record:=true", f"bag:={bag}", f"params_file:={params}"],
+        env=e, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    time.sleep(6.0)
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=30)
+    assert proc.returncode == 0, out
+    from mcap.reader import make_reader
+
+    counts: dict[str, int] = {}
+    at_stamp = 0
+    for f in sorted(bag.glob("*.mcap")):
+        with open(f, "rb") as stream:
+            for _schema, channel, message in make_reader(stream).iter_messages():
+                counts[channel.topic] = counts.get(channel.topic, 0) + 1
+                if channel.topic == "/joint_states":
+                    sec = int.from_bytes(message.data[4:8], "little", signed=True)
+                    nsec = int.from_bytes(message.data[8:12], "little")
+                    at_stamp += message.log_time == sec * 1_000_000_000 + nsec
+    joint_states = counts.get("/joint_states", 0)
+    assert joint_states > 2000, (counts, out[-2000:])
+    assert at_stamp == joint_states, "tapped samples are logged at their stamp"
+    assert counts.get("/contact", 0) == joint_states
+    assert counts.get("/motor_voltage", 0) > 0.9 * joint_states, counts
+    # Both readers agree on the whole bag.
+    seen = read_rosbags(bag)
+    assert {t: len(v) for t, v in read_mcap(bag).items()} == {t: len(v) for t, v in seen.items()}
