@@ -178,6 +178,8 @@ struct TapInput {
     /// The tap's stream ended.
     ended: bool,
     topics: Vec<String>,
+    /// Tapped topics not being recorded (already reported).
+    skipped: Vec<String>,
     stop_seen: Option<Instant>,
     /// Latest log time seen on the tap (ns).
     latest_ns: u64,
@@ -192,6 +194,7 @@ impl TapInput {
             feed,
             ended: false,
             topics,
+            skipped: Vec::new(),
             stop_seen: None,
             latest_ns: 0,
         }
@@ -219,7 +222,11 @@ impl TapInput {
                 }
             };
             if !self.topics.contains(&f.topic) {
-                tracing::warn!(topic = %f.topic, "recording tap: topic not expected, skipped");
+                // Not asked for (a topic list without it): skipped, said once per topic.
+                if !self.skipped.contains(&f.topic) {
+                    tracing::info!(topic = %f.topic, "recording tap: not recording this topic");
+                    self.skipped.push(f.topic);
+                }
                 continue;
             }
             bag.write_with_publish_time(&f.topic, f.log_ns, f.publish_ns, &f.cdr)?;
