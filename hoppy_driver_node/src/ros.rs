@@ -14,7 +14,7 @@ use hoppy_ros::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyVal
 use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{self, Header};
 use hoppy_ros::msgs::{Contact, MotorVoltage, RosMessage};
-use hoppy_ros::tap::Tap;
+use hoppy_ros::tap::{wall_ns, Tap};
 use hoppy_ros::{qos, Node, ParamDecl, ParamKind};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -492,12 +492,6 @@ fn handle_command(link: &mut DriverLink<SerialConnector>, now: u64, cmd: &str) {
         Ok(()) => info!(command = cmd, "done"),
         Err(e) => warn!(command = cmd, %e, "refused"),
     }
-}
-
-fn wall_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
 }
 
 /// Publishes `msg`, and gives the tap a copy first (log time = the sample's stamp).

@@ -152,6 +152,14 @@ impl Drop for Tap {
     }
 }
 
+/// The wall clock (ns since the Unix epoch): a tapped sample's publish time, as a DDS writer's
+/// source timestamp would be.
+pub fn wall_ns() -> u64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos() as u64)
+}
+
 /// Number of frames in a batch of whole frames.
 fn count_frames(mut bytes: &[u8]) -> u64 {
     let mut n = 0;

@@ -17,7 +17,7 @@ use hoppy_ros::msgs::std_msgs::{self, Header};
 use hoppy_ros::msgs::tf2_msgs::TFMessage;
 use hoppy_ros::msgs::RosMessage;
 use hoppy_ros::msgs::{Contact, HopSummary, MotorVoltage};
-use hoppy_ros::tap::Tap;
+use hoppy_ros::tap::{wall_ns, Tap};
 use hoppy_ros::validate::MotorVoltageCheck;
 use hoppy_ros::{qos, Node, NodeBuilder, ParamDecl, Publisher, Subscription};
 use hoppy_sim_node::{
@@ -88,12 +88,6 @@ impl Io {
             tap.record(self.commands.topic(), t_ns, wall_ns(), mv);
         }
     }
-}
-
-fn wall_ns() -> u64 {
-    std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map_or(0, |d| d.as_nanos() as u64)
 }
 
 /// Counters reported on `/diagnostics`.
