@@ -125,6 +125,27 @@ fn driver_and_controller_hop_the_fake_microcontroller() {
         return;
     }
     let bins = bin_dir();
+    // Two attempts: the fake microcontroller, driver and controller are user-space processes
+    // on the wall clock, and a shared CI host can deschedule them for milliseconds (measured:
+    // raw UDP ping-pong p50 rose 21 -> 60-110 us on a noisy host); the controller without
+    // gantry encoders loses its gait at ~2 ms of latency, which a real microcontroller does
+    // not add. A failure of both attempts fails the test, with both reasons.
+    let first = match attempt(&bins) {
+        Ok(report) => {
+            eprintln!("{report}");
+            return;
+        }
+        Err(e) => e,
+    };
+    eprintln!("first attempt failed (retrying once):\n{first}");
+    match attempt(&bins) {
+        Ok(report) => eprintln!("{report}"),
+        Err(second) => panic!("both attempts failed.\nfirst: {first}\nsecond: {second}"),
+    }
+}
+
+/// One run of the loop, judged; the report, or why it is not hopping as it should.
+fn attempt(bins: &Path) -> Result<String, String> {
     let dir = TempDir::new();
     let link = dir.0.join("mcu");
     let params = dir.0.join("params.yaml");
@@ -168,7 +189,7 @@ fn driver_and_controller_hop_the_fake_microcontroller() {
         .arg(format!("port:={}", link.display()))
         .arg(format!("params_file:={}", params.display()))
         .arg(format!("speed:={SPEED}"))
-        .env("HOPPY_BIN_DIR", &bins)
+        .env("HOPPY_BIN_DIR", bins)
         .env("ROS_DOMAIN_ID", (150 + std::process::id() % 80).to_string())
         .stdout(log.try_clone().expect("log"))
         .stderr(log)
@@ -212,35 +233,33 @@ fn driver_and_controller_hop_the_fake_microcontroller() {
     let period = (last.t_s - first.t_s) / hops.max(1) as f64;
     let max_pitch = judged.iter().map(|t| t.pitch.abs()).fold(0.0, f64::max);
     let sim_rate = (last.t_s - first.t_s) / WINDOW.as_secs_f64();
-    eprintln!(
+    let report = format!(
         "hardware loop: {hops} hops in {:.2} s simulated ({sim_rate:.2} of wall time), hop period \
          {period:.3} s, speed {speed:.3} m/s (commanded {SPEED}), max |boom pitch| {max_pitch:.3} \
          rad; fake mcu stats {stats}",
         last.t_s - first.t_s
     );
-    let context = || format!("{judged:#?}\n{log}");
-    assert!(
-        stopped.success(),
-        "hoppy launch did not stop cleanly on SIGINT ({stopped}):\n{log}"
-    );
+    let fail = |why: String| Err(format!("{report}\n{why}\n{judged:#?}\n{log}"));
+    if !stopped.success() {
+        return fail(format!(
+            "hoppy launch did not stop cleanly on SIGINT ({stopped})"
+        ));
+    }
     // A steady gait: the simulator's loop hops every ~0.2-0.25 s at this speed.
-    assert!(
-        (0.12..0.4).contains(&period) && hops >= 15,
-        "{hops} hops, period {period:.3} s: not hopping steadily\n{}",
-        context()
-    );
+    if !((0.12..0.4).contains(&period) && hops >= 15) {
+        return fail(format!(
+            "{hops} hops, period {period:.3} s: not hopping steadily"
+        ));
+    }
     // Upright: hopping keeps the boom within a few degrees of level; a fallen robot lies on
     // the ground with the boom tilted 0.7 rad.
-    assert!(
-        max_pitch < 0.2,
-        "boom pitch {max_pitch:.3} rad: fell\n{}",
-        context()
-    );
+    if max_pitch >= 0.2 {
+        return fail(format!("boom pitch {max_pitch:.3} rad: fell"));
+    }
     // Forward at about the commanded speed (the simulator's loop without gantry encoders is
     // within 5 %; here the loop also runs on the wall clock through serial and DDS).
-    assert!(
-        (speed - SPEED).abs() < 0.25 * SPEED,
-        "speed {speed:.3} m/s for {SPEED} commanded\n{}",
-        context()
-    );
+    if (speed - SPEED).abs() >= 0.25 * SPEED {
+        return fail(format!("speed {speed:.3} m/s for {SPEED} commanded"));
+    }
+    Ok(report)
 }
