@@ -16,9 +16,9 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
-use byteorder::LittleEndian;
 use clap::Args;
 use hoppy_bag::{BagWriter, Compression, QosProfile, TopicInfo, WriterOptions};
+use hoppy_ros::cdr::to_cdr;
 use hoppy_ros::msgs::diagnostic_msgs::DiagnosticArray;
 use hoppy_ros::msgs::rosgraph_msgs::Clock;
 use hoppy_ros::msgs::sensor_msgs::JointState;
@@ -72,13 +72,6 @@ trait Tap: Send {
 struct TypedTap<T: RosMessage> {
     sub: Subscription<T>,
     topic: String,
-}
-
-/// CDR little-endian with the 4-byte encapsulation header, as on the wire.
-pub fn to_cdr<T: serde::Serialize>(msg: &T) -> Result<Vec<u8>> {
-    let mut out = vec![0x00, 0x01, 0x00, 0x00];
-    out.extend(cdr_encoding::to_vec::<T, LittleEndian>(msg).context("CDR encoding")?);
-    Ok(out)
 }
 
 impl<T: RosMessage> Tap for TypedTap<T> {

@@ -13,8 +13,8 @@ use hoppy_ros::msgs::builtin_interfaces::Time;
 use hoppy_ros::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
 use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{self, Header};
-use hoppy_ros::msgs::{Contact, MotorVoltage, RosMessage};
-use hoppy_ros::tap::{wall_ns, Tap};
+use hoppy_ros::msgs::{Contact, MotorVoltage};
+use hoppy_ros::tap::{publish_tapped, Tap};
 use hoppy_ros::{qos, Node, ParamDecl, ParamKind};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -380,7 +380,7 @@ pub fn run(mut node: Node) -> Result<()> {
     let tap_command = |msg: &MotorVoltage| {
         if let Some(t) = &tap {
             let now = ros_clock.now_nanos().max(0) as u64;
-            t.record(volt_sub.topic(), now, wall_ns(), msg);
+            t.record_now(volt_sub.topic(), now, msg);
         }
     };
 
@@ -494,14 +494,6 @@ fn handle_command(link: &mut DriverLink<SerialConnector>, now: u64, cmd: &str) {
     }
 }
 
-/// Publishes `msg`, and gives the tap a copy first (log time = the sample's stamp).
-fn send<T: RosMessage>(p: &hoppy_ros::Publisher<T>, tap: Option<&Tap>, stamp_ns: i64, msg: T) {
-    if let Some(t) = tap {
-        t.record(p.topic(), stamp_ns.max(0) as u64, wall_ns(), &msg);
-    }
-    let _ = p.publish(msg);
-}
-
 fn publish_sample(
     js: &hoppy_ros::Publisher<JointState>,
     contact: &hoppy_ros::Publisher<Contact>,
@@ -517,7 +509,9 @@ fn publish_sample(
         velocity: s.velocity.to_vec(),
         effort: s.effort.to_vec(),
     };
-    send(js, tap, stamp_ns, joint_state);
+    // Tapped samples are logged at their stamp. A failed publish is counted by the publisher.
+    let log_ns = stamp_ns.max(0) as u64;
+    let _ = publish_tapped(js, tap, log_ns, joint_state);
     let c = Contact {
         header: Header::new(stamp, "toe"),
         in_contact: s.in_contact,
@@ -530,7 +524,7 @@ fn publish_sample(
         hop_index: s.hop_index,
         source: Contact::SOURCE_FOOT_SWITCH,
     };
-    send(contact, tap, stamp_ns, c);
+    let _ = publish_tapped(contact, tap, log_ns, c);
 }
 
 #[cfg(test)]

@@ -6,6 +6,14 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RosError {
+    /// A message could not be encoded as CDR.
+    #[error("cannot encode a {type_name} as CDR: {reason}")]
+    Cdr {
+        /// The Rust type.
+        type_name: String,
+        /// Why.
+        reason: String,
+    },
     /// The recording tap's socket could not be used, or its stream is corrupt.
     #[error("recording tap {path}: {reason}")]
     Tap {

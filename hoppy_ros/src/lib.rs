@@ -2,6 +2,7 @@
 #![warn(missing_docs)]
 
 pub mod args;
+pub mod cdr;
 pub mod clock;
 mod deadline;
 pub mod env;

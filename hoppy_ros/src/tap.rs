@@ -22,10 +22,12 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use cdr_encoding::to_vec;
+use hoppy_msgs::RosMessage;
 use serde::Serialize;
 
+use crate::cdr::to_cdr;
 use crate::error::{Result, RosError};
+use crate::node::Publisher;
 
 /// How often the sender thread hands the batch to the socket.
 const SEND_PERIOD: Duration = Duration::from_millis(5);
@@ -107,13 +109,13 @@ impl Tap {
         if self.shared.broken.load(Ordering::Relaxed) {
             return self.shared.drop_one();
         }
-        let Ok(body) = to_vec::<T, byteorder::LittleEndian>(msg) else {
+        let Ok(sample) = to_cdr(msg) else {
             return self.shared.drop_one();
         };
         let Ok(topic_len) = u16::try_from(topic.len()) else {
             return self.shared.drop_one();
         };
-        let frame_len = FRAME_FIXED + topic.len() + 4 + body.len();
+        let frame_len = FRAME_FIXED + topic.len() + sample.len();
         let mut pending = match self.shared.pending.lock() {
             Ok(p) => p,
             Err(poisoned) => poisoned.into_inner(),
@@ -126,9 +128,13 @@ impl Tap {
         pending.extend_from_slice(topic.as_bytes());
         pending.extend_from_slice(&log_ns.to_le_bytes());
         pending.extend_from_slice(&publish_ns.to_le_bytes());
-        // CDR little endian encapsulation header, as on the wire.
-        pending.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);
-        pending.extend_from_slice(&body);
+        pending.extend_from_slice(&sample);
+    }
+
+    /// [`Self::record`] with the wall clock as publish time, as a DDS writer's source timestamp
+    /// (for a sample published or received now).
+    pub fn record_now<T: Serialize>(&self, topic: &str, log_ns: u64, msg: &T) {
+        self.record(topic, log_ns, wall_ns(), msg);
     }
 
     /// Samples handed to the socket so far.
@@ -152,9 +158,21 @@ impl Drop for Tap {
     }
 }
 
-/// The wall clock (ns since the Unix epoch): a tapped sample's publish time, as a DDS writer's
-/// source timestamp would be.
-pub fn wall_ns() -> u64 {
+/// Publishes `msg` on `publisher`, after giving `tap` (if any) a copy logged at `log_ns`.
+pub fn publish_tapped<T: RosMessage>(
+    publisher: &Publisher<T>,
+    tap: Option<&Tap>,
+    log_ns: u64,
+    msg: T,
+) -> Result<()> {
+    if let Some(t) = tap {
+        t.record_now(publisher.topic(), log_ns, &msg);
+    }
+    publisher.publish(msg)
+}
+
+/// The wall clock (ns since the Unix epoch).
+fn wall_ns() -> u64 {
     std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_nanos() as u64)

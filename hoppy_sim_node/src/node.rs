@@ -17,7 +17,7 @@ use hoppy_ros::msgs::std_msgs::{self, Header};
 use hoppy_ros::msgs::tf2_msgs::TFMessage;
 use hoppy_ros::msgs::RosMessage;
 use hoppy_ros::msgs::{Contact, HopSummary, MotorVoltage};
-use hoppy_ros::tap::{wall_ns, Tap};
+use hoppy_ros::tap::{publish_tapped, Tap};
 use hoppy_ros::validate::MotorVoltageCheck;
 use hoppy_ros::{qos, Node, NodeBuilder, ParamDecl, Publisher, Subscription};
 use hoppy_sim_node::{
@@ -75,17 +75,13 @@ struct Io {
 impl Io {
     /// Publishes `msg`, and gives the tap a copy first (log time = the step's time).
     fn send<T: RosMessage>(&self, publisher: &Publisher<T>, t_ns: u64, msg: T) -> Result<()> {
-        if let Some(tap) = &self.tap {
-            tap.record(publisher.topic(), t_ns, wall_ns(), &msg);
-        }
-        publisher.publish(msg)?;
-        Ok(())
+        Ok(publish_tapped(publisher, self.tap.as_ref(), t_ns, msg)?)
     }
 
     /// A command as received, for the tap.
     fn tap_command(&self, t_ns: u64, mv: &MotorVoltage) {
         if let Some(tap) = &self.tap {
-            tap.record(self.commands.topic(), t_ns, wall_ns(), mv);
+            tap.record_now(self.commands.topic(), t_ns, mv);
         }
     }
 }

@@ -72,13 +72,10 @@ pub fn from_cdr<T: RosMessage>(data: &[u8]) -> Result<T> {
 
 /// Encodes as CDR little-endian with the encapsulation header, as on the wire.
 pub fn to_cdr<T: RosMessage>(msg: &T) -> Result<Vec<u8>> {
-    let mut out = vec![0x00, 0x01, 0x00, 0x00];
-    let body = cdr_encoding::to_vec::<T, LittleEndian>(msg).map_err(|e| ViewError::Cdr {
+    hoppy_ros::cdr::to_cdr(msg).map_err(|e| ViewError::Cdr {
         type_name: T::TYPE_NAME.into(),
         reason: e.to_string(),
-    })?;
-    out.extend(body);
-    Ok(out)
+    })
 }
 
 fn finite(v: f64) -> Option<f64> {
