@@ -14,7 +14,7 @@
 //! `u64 publish_time_ns`, then the sample as CDR with its 4-byte encapsulation header (what a
 //! bag stores).
 
-use std::io::{Read, Write};
+use std::io::Write;
 use std::os::unix::net::UnixStream;
 use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -296,25 +296,11 @@ pub fn take_frames(buf: &mut Vec<u8>) -> Result<Vec<TapFrame>> {
     Ok(frames)
 }
 
-/// Reads whatever `reader` has (a non-blocking reader returns `WouldBlock` when empty) into
-/// `buf`; returns false at the end of the stream.
-pub fn read_available(reader: &mut impl Read, buf: &mut Vec<u8>) -> std::io::Result<bool> {
-    let mut chunk = [0u8; 1 << 16];
-    loop {
-        match reader.read(&mut chunk) {
-            Ok(0) => return Ok(false),
-            Ok(n) => buf.extend_from_slice(&chunk[..n]),
-            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => return Ok(true),
-            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-            Err(e) => return Err(e),
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::msgs::std_msgs::Float64;
+    use std::io::Read;
     use std::os::unix::net::UnixListener;
 
     fn temp_socket(name: &str) -> std::path::PathBuf {

@@ -135,18 +135,15 @@ pub fn run(node: Node, hub: Arc<Hub>, opts: &LiveOptions) -> Result<()> {
     run_with_tap(node, hub, opts, None)
 }
 
-/// The simulator's topics a recording tap (`hoppy_ros::tap`) carries, which [`run_with_tap`]
-/// then does not read over DDS.
-pub const TAPPED: &[&str] = &["/joint_states", "/contact", "/tf", "/motor_voltage"];
-
-/// As [`run`]; with `tapped`, the [`TAPPED`] topics come from the simulator's recording tap
-/// (samples as CDR, in order; the sender drops what this viewer cannot keep up with) instead
-/// of DDS readers of every 1 kHz sample, which delay the simulator's loop.
+/// As [`run`]; with `tapped`, `/joint_states`, `/contact`, `/tf` and `/motor_voltage` come
+/// from the simulator's recording tap (`hoppy_ros::tap`: samples as CDR, in order; the sender
+/// drops what this viewer cannot keep up with) instead of DDS readers of every 1 kHz sample,
+/// which delay the simulator's loop.
 pub fn run_with_tap(
     mut node: Node,
     hub: Arc<Hub>,
     opts: &LiveOptions,
-    tapped: Option<Receiver<TapFrame>>,
+    mut tapped: Option<Receiver<TapFrame>>,
 ) -> Result<()> {
     let over_dds = tapped.is_none();
     let joints = match over_dds {
@@ -203,7 +200,6 @@ pub fn run_with_tap(
     };
     let mut feeder = Feeder::new(Arc::clone(&hub));
     tracing::info!("viewer node up; waiting for /joint_states");
-    let mut tap_open = tapped.is_some();
     while !node.shutdown_requested() {
         if let Some(joints) = &joints {
             if let Some(js) = joints.wait(WAIT)? {
@@ -212,8 +208,10 @@ pub fn run_with_tap(
                     feed_joint_state(&mut feeder, &js);
                 }
             }
-        } else if let Some(rx) = tapped.as_ref().filter(|_| tap_open) {
-            tap_open = feed_tapped(&mut feeder, rx);
+        } else if let Some(rx) = &tapped {
+            if !feed_tapped(&mut feeder, rx) {
+                tapped = None;
+            }
         } else {
             // The simulator's tap has ended: only the DDS topics are left.
             std::thread::sleep(WAIT);
