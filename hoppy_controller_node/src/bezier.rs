@@ -14,6 +14,31 @@ pub fn bezier(alpha: &[f64], s: f64) -> f64 {
         return 0.0;
     };
     let s1 = 1.0 - s;
+    // Powers of (1 - s) by repeated products (the controller evaluates this at every
+    // evaluation of the dynamics; `powi` is a libcall).
+    const MAX: usize = 16;
+    if m >= MAX {
+        return bezier_powi(alpha, s);
+    }
+    let mut s1_pow = [1.0; MAX];
+    for j in 1..=m {
+        s1_pow[j] = s1_pow[j - 1] * s1;
+    }
+    let mut binom = 1.0;
+    let mut s_pow = 1.0;
+    let mut sum = 0.0;
+    for (k, a) in alpha.iter().enumerate() {
+        sum += a * binom * s_pow * s1_pow[m - k];
+        binom = binom * (m - k) as f64 / (k + 1) as f64;
+        s_pow *= s;
+    }
+    sum
+}
+
+/// [`bezier`] for any degree, with `powi`.
+fn bezier_powi(alpha: &[f64], s: f64) -> f64 {
+    let m = alpha.len().saturating_sub(1);
+    let s1 = 1.0 - s;
     let mut binom = 1.0;
     let mut sum = 0.0;
     for (k, a) in alpha.iter().enumerate() {
@@ -35,6 +60,18 @@ mod tests {
             let t = 1.0 - s;
             let explicit = 20.0 * 4.0 * s * t.powi(3) + 100.0 * 6.0 * s * s * t * t;
             assert!((bezier(&a, s) - explicit).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn high_degrees_agree_with_the_powi_form() {
+        let a: Vec<f64> = (0..20).map(|k| (k as f64 * 0.7).sin()).collect();
+        for n in [1, 2, 5, 15, 16, 17, 20] {
+            for i in 0..=10 {
+                let s = i as f64 / 10.0;
+                let (fast, slow) = (bezier(&a[..n], s), bezier_powi(&a[..n], s));
+                assert!((fast - slow).abs() < 1e-12, "{n} {s}: {fast} {slow}");
+            }
         }
     }
 

@@ -4,9 +4,8 @@
 //! It is a pure function of time, state and contact phase, so the simulator can evaluate it at
 //! every evaluation of the dynamics exactly as the original does.
 
-use hoppy_description::fast::FastChain;
 use hoppy_description::HoppyModel;
-use nalgebra::{Matrix2, Vector2, Vector3, Vector4};
+use nalgebra::{Vector2, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::bezier::bezier;
@@ -61,12 +60,6 @@ pub struct ReferenceController {
     /// Gains.
     pub gains: ReferenceGains,
     boom_radius: f64,
-    /// The model's fast kernel (built the same way, so the same bits as
-    /// [`HoppyModel::foot_in_hip`] and [`HoppyModel::foot_jacobian_in_hip`]): both from one
-    /// kinematics pass per call.
-    fast: FastChain<4>,
-    /// Index of the hip joint (its pre-rotation frame is the spec's frame 2).
-    hip: usize,
 }
 
 impl ReferenceController {
@@ -75,35 +68,7 @@ impl ReferenceController {
         Self {
             gains,
             boom_radius: model.boom_radius(),
-            fast: FastChain::new(
-                model.chain(),
-                &model.gravity_vector(),
-                model.toe_frame(),
-                &Vector3::zeros(),
-            ),
-            hip: model.actuated_joints()[0],
         }
-    }
-
-    /// The foot `(y, z)` in the hip frame and its Jacobian with respect to `(q3, q4)`, as
-    /// [`HoppyModel::foot_in_hip`] and [`HoppyModel::foot_jacobian_in_hip`] (same operations,
-    /// same bits) from one forward kinematics pass.
-    fn foot_in_hip(&self, q: &Vector4<f64>) -> (Vector2<f64>, Matrix2<f64>) {
-        let frames = self.fast.frames(q);
-        let hip = frames.joint_frame_pose(self.hip);
-        let r = &hip.rotation;
-        let j = frames.point_jacobian();
-        let d = frames.point() - hip.translation;
-        // Rows y, z of R^T (p - o) and of R^T J (columns q3, q4), summed in nalgebra's order.
-        let rt = |row: usize, v: &Vector3<f64>| {
-            r[(0, row)] * v[0] + r[(1, row)] * v[1] + r[(2, row)] * v[2]
-        };
-        let col = |c: usize| Vector3::new(j[(0, c)], j[(1, c)], j[(2, c)]);
-        let (c3, c4) = (col(self.hip), col(self.hip + 1));
-        (
-            Vector2::new(rt(1, &d), rt(2, &d)),
-            Matrix2::new(rt(1, &c3), rt(1, &c4), rt(2, &c3), rt(2, &c4)),
-        )
     }
 
     /// Joint torques (hip, knee) before saturation, at time `t` (s) in state `(q, dq)`;
@@ -118,8 +83,7 @@ impl ReferenceController {
         touchdown: Option<f64>,
     ) -> [f64; 2] {
         let g = &self.gains;
-        let _ = model;
-        let (p, j) = self.foot_in_hip(q);
+        let (p, j) = model.foot_in_hip_with_jacobian(q);
         let dq34 = Vector2::new(dq[2], dq[3]);
         let u = match touchdown {
             None => {
@@ -141,29 +105,5 @@ impl ReferenceController {
             }
         };
         [u[0], u[1]]
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn one_pass_foot_terms_are_the_models_bit_for_bit() {
-        let model = HoppyModel::packaged().expect("model");
-        let ctrl = ReferenceController::new(&model, ReferenceGains::default());
-        let mut seed = 0x2545_f491_4f6c_dd1du64;
-        let mut next = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
-        };
-        for _ in 0..200 {
-            let q = Vector4::new(next(), next(), next(), next());
-            let (p, j) = ctrl.foot_in_hip(&q);
-            assert_eq!(p, model.foot_in_hip(&q), "{q:?}");
-            assert_eq!(j, model.foot_jacobian_in_hip(&q), "{q:?}");
-        }
     }
 }

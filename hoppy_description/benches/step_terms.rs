@@ -24,6 +24,7 @@ use std::hint::black_box;
 
 use criterion::measurement::{Measurement, ValueFormatter};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use hoppy_description::fast::BoomLeg;
 use hoppy_description::{FastChain, HoppyModel, Q};
 use nalgebra::Vector3;
 
@@ -134,6 +135,10 @@ fn cpu(c: &mut Criterion<ThreadCpu>) {
     );
     c.bench_function("cpu/FastChain::terms (kernel alone)", |b| {
         b.iter(|| fast.terms(black_box(&q), black_box(&dq)))
+    });
+    let closed = BoomLeg::from_chain(&fast).expect("HOPPY's shape");
+    c.bench_function("cpu/BoomLeg::terms (closed form alone)", |b| {
+        b.iter(|| closed.terms(black_box(&q), black_box(&dq)))
     });
     c.bench_function("cpu/mass_matrix (FK + CRBA)", |b| {
         b.iter(|| model.mass_matrix(black_box(&q)))

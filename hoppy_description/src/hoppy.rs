@@ -5,7 +5,7 @@ use nalgebra::{Matrix2, Matrix2x4, Matrix3x4, Matrix4, Matrix4x2, Vector2, Vecto
 
 use crate::chain::{Chain, FrameId, Kinematics};
 use crate::error::DescriptionError;
-use crate::fast::FastChain;
+use crate::fast::{BoomLeg, FastChain, FastTerms};
 use crate::motor::Motor;
 use crate::params::{Actuator, HoppyParams};
 use crate::urdf::{chain_from_robot, joint_type_name, MovingKind};
@@ -112,8 +112,12 @@ pub struct StepTerms {
 #[derive(Debug, Clone)]
 pub struct HoppyModel {
     chain: Chain<4>,
-    /// The same chain as a fast kernel tracking the toe (the hot-path methods use it).
+    /// The same chain as a fast kernel tracking the toe (the hot-path methods use it when
+    /// the closed form does not apply).
     fast: FastChain<4>,
+    /// The closed form of the chain ([`BoomLeg`]), when the URDF has HOPPY's shape (the
+    /// packaged one does): what the hot-path methods use.
+    closed: Option<BoomLeg>,
     params: HoppyParams,
     toe: FrameId,
     toe_body: usize,
@@ -217,10 +221,12 @@ impl HoppyModel {
             actuation[(j, col)] = 1.0;
         }
         let fast = FastChain::new(&chain, &params.gravity_vector(), toe, &Vector3::zeros());
+        let closed = BoomLeg::from_chain(&fast);
         Ok(HoppyModel {
             gravity: params.gravity_vector(),
             chain,
             fast,
+            closed,
             params,
             toe,
             toe_body,
@@ -262,7 +268,25 @@ impl HoppyModel {
 
     /// Joint-space mass matrix `M(q)`, without rotor inertia, kg m^2.
     pub fn mass_matrix(&self, q: &Q) -> Matrix4<f64> {
-        self.fast.mass_matrix(q)
+        match &self.closed {
+            Some(c) => c.mass_matrix(q),
+            None => self.fast.mass_matrix(q),
+        }
+    }
+
+    /// The rigid-body terms of the kernel in use (closed form, else the fast chain).
+    #[inline]
+    fn kernel_terms(&self, q: &Q, dq: &Q) -> FastTerms<4> {
+        match &self.closed {
+            Some(c) => c.terms(q, dq),
+            None => self.fast.terms(q, dq),
+        }
+    }
+
+    /// True when the model runs the closed form of HOPPY's chain shape ([`BoomLeg`]) rather
+    /// than the general fast kernel (both agree to rounding).
+    pub fn uses_closed_form(&self) -> bool {
+        self.closed.is_some()
     }
 
     /// Coriolis matrix `C(q, dq)` (Christoffel form: `dM/dt - 2C` is skew), N m s.
@@ -272,7 +296,10 @@ impl HoppyModel {
 
     /// Bias `C(q, dq) dq + G(q)`, N m.
     pub fn bias(&self, q: &Q, dq: &Q) -> Q {
-        self.fast.bias(q, dq)
+        match &self.closed {
+            Some(c) => c.terms(q, dq).bias,
+            None => self.fast.bias(q, dq),
+        }
     }
 
     /// Inverse dynamics `M ddq + C dq + G` (no rotor inertia, no motor or spring), N m.
@@ -288,7 +315,10 @@ impl HoppyModel {
 
     /// Toe (foot contact point) position, world, m.
     pub fn toe_position(&self, q: &Q) -> Vector3<f64> {
-        self.fast.point_position(q)
+        match &self.closed {
+            Some(c) => c.point_position(q),
+            None => self.fast.point_position(q),
+        }
     }
 
     #[inline]
@@ -299,17 +329,26 @@ impl HoppyModel {
 
     /// Toe Jacobian `d p_toe / d q` (3x4).
     pub fn toe_jacobian(&self, q: &Q) -> Matrix3x4<f64> {
-        self.fast.point_jacobian(q)
+        match &self.closed {
+            Some(c) => c.point_jacobian(q),
+            None => self.fast.point_jacobian(q),
+        }
     }
 
     /// Toe velocity `J dq`, m/s.
     pub fn toe_velocity(&self, q: &Q, dq: &Q) -> Vector3<f64> {
-        self.fast.point_motion(q, dq).0
+        match &self.closed {
+            Some(c) => c.terms(q, dq).point_velocity,
+            None => self.fast.point_motion(q, dq).0,
+        }
     }
 
     /// Toe `dJ/dt dq`, m/s^2.
     pub fn toe_jdot_dq(&self, q: &Q, dq: &Q) -> Vector3<f64> {
-        self.fast.point_motion(q, dq).1
+        match &self.closed {
+            Some(c) => c.terms(q, dq).point_jdot_dq,
+            None => self.fast.point_motion(q, dq).1,
+        }
     }
 
     /// Time derivative `dJ/dt` of the toe Jacobian (3x4).
@@ -321,25 +360,59 @@ impl HoppyModel {
 
     /// Hip axis position (origin of the spec's frame 2), world, m.
     pub fn hip_position(&self, q: &Q) -> Vector3<f64> {
-        self.fast.frames(q).joint_frame_pose(HIP).translation
+        match &self.closed {
+            Some(c) => c.hip_position(q),
+            None => self.fast.frames(q).joint_frame_pose(HIP).translation,
+        }
+    }
+
+    /// Height of the hip axis point (m) and its vertical rate (m/s).
+    pub fn hip_height_and_rate(&self, q: &Q, dq: &Q) -> (f64, f64) {
+        match &self.closed {
+            Some(c) => c.hip_height_and_rate(q, dq),
+            None => {
+                let frames = self.fast.frames(q);
+                let hip = frames.joint_frame_pose(HIP).translation;
+                let jac = frames.jacobian_of_point(Some(HIP - 1), &hip);
+                (hip.z, (jac * dq).z)
+            }
+        }
+    }
+
+    /// [`HoppyModel::foot_in_hip`] and [`HoppyModel::foot_jacobian_in_hip`] together (the
+    /// same bits), from one kinematics pass.
+    pub fn foot_in_hip_with_jacobian(&self, q: &Q) -> (Vector2<f64>, Matrix2<f64>) {
+        match &self.closed {
+            Some(c) => c.foot_in_hip(q[HIP], q[HIP + 1]),
+            None => {
+                let frames = self.fast.frames(q);
+                let hip = frames.joint_frame_pose(HIP);
+                let r = &hip.rotation;
+                let j = frames.point_jacobian();
+                let d = frames.point() - hip.translation;
+                // Rows y, z of R^T (p - o) and of R^T J (columns q3, q4).
+                let rt = |row: usize, v: &Vector3<f64>| {
+                    r[(0, row)] * v[0] + r[(1, row)] * v[1] + r[(2, row)] * v[2]
+                };
+                let col = |c: usize| Vector3::new(j[(0, c)], j[(1, c)], j[(2, c)]);
+                let (c3, c4) = (col(HIP), col(HIP + 1));
+                (
+                    Vector2::new(rt(1, &d), rt(2, &d)),
+                    Matrix2::new(rt(1, &c3), rt(1, &c4), rt(2, &c3), rt(2, &c4)),
+                )
+            }
+        }
     }
 
     /// `(y, z)` of the toe in the hip frame (spec frame 2: the hip joint's frame before its
     /// own rotation), m.
     pub fn foot_in_hip(&self, q: &Q) -> Vector2<f64> {
-        let frames = self.fast.frames(q);
-        let hip = frames.joint_frame_pose(HIP);
-        let p = hip.rotation.transpose() * (frames.point() - hip.translation);
-        Vector2::new(p.y, p.z)
+        self.foot_in_hip_with_jacobian(q).0
     }
 
     /// Jacobian (2x2) of [`HoppyModel::foot_in_hip`] with respect to `(q3, q4)`.
     pub fn foot_jacobian_in_hip(&self, q: &Q) -> Matrix2<f64> {
-        let frames = self.fast.frames(q);
-        let hip = frames.joint_frame_pose(HIP);
-        let j = frames.point_jacobian();
-        let jh = hip.rotation.transpose() * j;
-        Matrix2::new(jh[(1, 2)], jh[(1, 3)], jh[(2, 2)], jh[(2, 3)])
+        self.foot_in_hip_with_jacobian(q).1
     }
 
     /// Stance contact constraint Jacobian `Jhc` (2x4) for touchdown point `pf` (spec
@@ -419,7 +492,7 @@ impl HoppyModel {
     /// Jacobian `Jhc` and `dJhc dq`. Uses the fast kernel ([`crate::fast`]); bit-identical to
     /// the individual methods ([`HoppyModel::mass_matrix`], [`HoppyModel::bias`], ...).
     pub fn step_terms(&self, q: &Q, dq: &Q, pf: Option<&Vector3<f64>>) -> StepTerms {
-        let t = self.fast.terms(q, dq);
+        let t = self.kernel_terms(q, dq);
         let contact = pf.map(|pf| {
             let rows = ContactFrame::at_touchdown(pf).held_rows();
             ContactTerms {

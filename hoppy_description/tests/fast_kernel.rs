@@ -4,8 +4,8 @@
 //! every quantity must agree to 1e-12 relative, the per-quantity methods must equal the
 //! combined call bit for bit, and the HOPPY layer must agree with its generic reference.
 
-use hoppy_description::fast::FastChain;
-use hoppy_description::{Chain, FrameId, HoppyModel, Q, TOE_LINK};
+use hoppy_description::fast::{BoomLeg, FastChain};
+use hoppy_description::{Chain, FrameId, HoppyModel, PACKAGED_URDF, Q, TOE_LINK};
 use nalgebra::{SMatrix, SVector, Vector3};
 use proptest::prelude::*;
 
@@ -259,4 +259,125 @@ fn gravity_is_the_kernels_own() {
     assert!((g_earth - generic).amax() <= REL * generic.amax());
     assert!((g_earth / 6.0 - g_moon).amax() <= REL * generic.amax());
     assert!(generic.amax() > 0.1, "the test state must load the joints");
+}
+
+/// The closed form ([`BoomLeg`]) against the generic chain, for the toe and a point off it.
+fn compare_boom_leg(q: &Q, dq: &Q, point: &Vector3<f64>) -> Result<(), TestCaseError> {
+    let model = HoppyModel::packaged().unwrap();
+    let chain = model.chain();
+    let toe = chain.frame_id(TOE_LINK).unwrap();
+    let fast = FastChain::new(chain, &G, toe, point);
+    let closed = BoomLeg::from_chain(&fast).expect("HOPPY has the boom-leg shape");
+    let t = closed.terms(q, dq);
+    let kin = chain.kinematics(q);
+    let motion = kin.motion(dq, None);
+    assert_close("M", &t.mass_matrix, &kin.mass_matrix())?;
+    assert_close("bias", &t.bias, &motion.inverse_dynamics(&G))?;
+    assert_close("point", &t.point_position, &kin.point_position(toe, point))?;
+    assert_close(
+        "Jacobian",
+        &t.point_jacobian,
+        &kin.point_jacobian(toe, point),
+    )?;
+    assert_close(
+        "velocity",
+        &t.point_velocity,
+        &motion.point_velocity(toe, point),
+    )?;
+    assert_close(
+        "dJ dq",
+        &t.point_jdot_dq,
+        &motion.point_acceleration(toe, point),
+    )?;
+    prop_assert_eq!(t.mass_matrix, t.mass_matrix.transpose());
+    let hip = kin.joint_frame_pose(2);
+    assert_close("hip", &closed.hip_position(q), &hip.translation)?;
+    let (z, rate) = closed.hip_height_and_rate(q, dq);
+    prop_assert!((z - hip.translation.z).abs() <= REL);
+    let jh = kin.jacobian_of_world_point(Some(1), &hip.translation);
+    prop_assert!((rate - (jh * dq).z).abs() <= REL * (1.0 + dq.amax()));
+    let (p, j) = closed.foot_in_hip(q[2], q[3]);
+    let local = hip.rotation.transpose() * (kin.point_position(toe, point) - hip.translation);
+    assert_close("foot in hip", &p, &nalgebra::Vector2::new(local.y, local.z))?;
+    let jl = hip.rotation.transpose() * kin.point_jacobian(toe, point);
+    let jl = nalgebra::Matrix2::new(jl[(1, 2)], jl[(1, 3)], jl[(2, 2)], jl[(2, 3)]);
+    assert_close("foot Jacobian in hip", &j, &jl)?;
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    #[test]
+    fn hoppy_closed_form_matches_generic_chain(
+        q in prop::array::uniform4(angle()),
+        dq in prop::array::uniform4(rate()),
+    ) {
+        let (q, dq) = (Q::from(q), Q::from(dq));
+        compare_boom_leg(&q, &dq, &Vector3::zeros())?;
+        compare_boom_leg(&q, &dq, &Vector3::new(0.01, -0.02, 0.03))?;
+    }
+}
+
+#[test]
+fn closed_form_refuses_other_shapes() {
+    let model = HoppyModel::packaged().unwrap();
+    let chain = model.chain();
+    let toe = chain.frame_id(TOE_LINK).unwrap();
+    let on = |frame: &str, g: &Vector3<f64>| {
+        BoomLeg::from_chain(&FastChain::new(
+            chain,
+            g,
+            chain.frame_id(frame).unwrap(),
+            &Vector3::zeros(),
+        ))
+    };
+    assert!(on(TOE_LINK, &G).is_some());
+    // The point on the boom, gravity off the yaw axis.
+    assert!(on("boom_link", &G).is_none());
+    assert!(on(TOE_LINK, &Vector3::new(0.5, 0.0, -9.8)).is_none());
+    assert!(BoomLeg::from_chain(&FastChain::new(chain, &G, toe, &Vector3::zeros())).is_some());
+    // A tilted hip joint origin.
+    let hip_origin = r#"<origin xyz="0.556 0.048 0" rpy="0 0 0"/>"#;
+    assert!(PACKAGED_URDF.contains(hip_origin));
+    let tilted =
+        PACKAGED_URDF.replace(hip_origin, r#"<origin xyz="0.556 0.048 0" rpy="0.1 0 0"/>"#);
+    let tilted = Chain::<4>::from_urdf_str(&tilted).unwrap();
+    let toe = tilted.frame_id(TOE_LINK).unwrap();
+    assert!(BoomLeg::from_chain(&FastChain::new(&tilted, &G, toe, &Vector3::zeros())).is_none());
+}
+
+#[test]
+fn closed_form_parts_are_its_terms_bit_for_bit() {
+    let model = HoppyModel::packaged().unwrap();
+    let chain = model.chain();
+    let fast = FastChain::new(
+        chain,
+        &G,
+        chain.frame_id(TOE_LINK).unwrap(),
+        &Vector3::zeros(),
+    );
+    let closed = BoomLeg::from_chain(&fast).unwrap();
+    for k in 0..50 {
+        let x = k as f64 * 0.37;
+        let q = Q::new(
+            x.sin() * 3.0,
+            (1.3 * x).cos(),
+            1.0 + x.cos(),
+            -1.5 + (0.7 * x).sin(),
+        );
+        let dq = Q::new(x.cos(), -x.sin(), 2.0 * x.cos(), 3.0);
+        let t = closed.terms(&q, &dq);
+        assert_eq!(closed.mass_matrix(&q), t.mass_matrix);
+        assert_eq!(closed.point_position(&q), t.point_position);
+        assert_eq!(closed.point_jacobian(&q), t.point_jacobian);
+        // The model's per-quantity methods are the closed form's.
+        assert!(model.uses_closed_form());
+        assert_eq!(model.mass_matrix(&q), t.mass_matrix);
+        assert_eq!(model.bias(&q, &dq), t.bias);
+        assert_eq!(model.toe_position(&q), t.point_position);
+        assert_eq!(model.toe_jacobian(&q), t.point_jacobian);
+        assert_eq!(model.toe_velocity(&q, &dq), t.point_velocity);
+        assert_eq!(model.toe_jdot_dq(&q, &dq), t.point_jdot_dq);
+    }
 }

@@ -87,6 +87,10 @@ pub struct StepView<'s> {
     pub phase: Phase,
     /// Evaluates the dynamics (command, actuators, contact force) at a time inside the step.
     pub eval: &'s mut dyn FnMut(f64) -> (StateVector, Evaluation),
+    /// In stance, when the whole step is valid (no event inside it): the largest normal force
+    /// over the accepted step's stage evaluations (four interior points and its end), which
+    /// the integrator computed anyway. `None` otherwise.
+    pub stage_peak_grf_z: Option<f64>,
 }
 
 /// Receives the trajectory as it is integrated.
@@ -381,6 +385,9 @@ impl Engine {
             // The latest stage evaluation with its inputs (after the step: the one at (t1, y1)).
             let mut last_stage: Option<(Command, Vector3<f64>, Evaluation)> = None;
             let mut last_terms: Option<StepTerms> = None;
+            // The normal force of the latest stage evaluations, newest at `stage_next - 1`.
+            let mut stage_grf = [f64::NEG_INFINITY; Dopri5::EVALS_PER_ATTEMPT];
+            let mut stage_next = 0usize;
             let mut rhs = |t: f64, y: &StateVector| -> StateVector {
                 let cmd = law(t, y, &phase);
                 let ext = Vector3::from(scenario.kick_force(t));
@@ -392,6 +399,9 @@ impl Engine {
                     plant.evaluate(y, &phase, &cmd, &ext)
                 };
                 last_stage = Some((cmd, ext, ev));
+                stage_grf[stage_next % Dopri5::EVALS_PER_ATTEMPT] =
+                    ev.grf.map_or(f64::NEG_INFINITY, |f| f[1]);
+                stage_next += 1;
                 ev.dy
             };
             self.integrator.h_next = state.h_next;
@@ -464,11 +474,16 @@ impl Engine {
                     let ext = Vector3::from(scenario.kick_force(t));
                     (y, plant.evaluate(&y, &phase, &cmd, &ext))
                 };
+                let stage_peak_grf_z = (phase.in_contact()
+                    && crossing.is_none()
+                    && stage_next >= Dopri5::EVALS_PER_ATTEMPT)
+                    .then(|| stage_grf.iter().copied().fold(f64::NEG_INFINITY, f64::max));
                 let mut view = StepView {
                     step: &step,
                     t_stop: t_valid,
                     phase,
                     eval: &mut eval,
+                    stage_peak_grf_z,
                 };
                 observer.on_step(&mut view);
             }

@@ -6,7 +6,6 @@ use serde::{Deserialize, Serialize};
 use crate::engine::{Event, Observer, StepView};
 use crate::integrator::first_falling_crossing;
 use crate::state::{Phase, SimState};
-use hoppy_description::fast::FastChain;
 use hoppy_description::HoppyModel;
 
 /// Column names of the hop table, in order (CSV header).
@@ -63,37 +62,25 @@ impl HopRecord {
 #[derive(Debug, Clone)]
 pub struct HopTracker {
     boom_radius: f64,
-    /// Samples of the normal force per stance step, besides its end (peak search).
+    /// Samples of the normal force per stance step cut by an event, besides its end (peak
+    /// search; whole steps use the integrator's stage evaluations).
     pub grf_samples: usize,
     apex: f64,
     current: Option<HopRecord>,
     /// Completed and in-progress hops, in order.
     pub hops: Vec<HopRecord>,
-    /// The model's fast kernel (same construction, so the same bits as
-    /// [`HoppyModel::hip_position`]): hip height and vertical rate from one kinematics pass.
-    fast: FastChain<4>,
-    /// Index of the hip joint (its frame origin is the hip axis point).
-    hip: usize,
 }
 
 impl HopTracker {
     /// A tracker for a run that starts at `state`.
     pub fn new(model: &HoppyModel, state: &SimState) -> Self {
         let hip = model.hip_position(&state.q());
-        let fast = FastChain::new(
-            model.chain(),
-            &model.gravity_vector(),
-            model.toe_frame(),
-            &nalgebra::Vector3::zeros(),
-        );
         Self {
             boom_radius: model.boom_radius(),
             grf_samples: 3,
             apex: hip.z,
             current: None,
             hops: Vec::new(),
-            fast,
-            hip: model.actuated_joints()[0],
         }
     }
 
@@ -104,15 +91,6 @@ impl HopTracker {
             t.push(c);
         }
         t
-    }
-
-    /// Height of the hip axis point and its vertical rate: one kinematics pass (the point is
-    /// carried by the body before the hip joint).
-    fn hip_z_and_rate(&self, q: &Vector4<f64>, dq: &Vector4<f64>) -> (f64, f64) {
-        let frames = self.fast.frames(q);
-        let hip = frames.joint_frame_pose(self.hip).translation;
-        let jac = frames.jacobian_of_point(self.hip.checked_sub(1), &hip);
-        (hip.z, (jac * dq).z)
     }
 }
 
@@ -131,11 +109,12 @@ impl Observer for HopObserver<'_> {
         match view.phase {
             Phase::Flight => {
                 let tr = &*self.tracker;
+                let model = self.model;
                 let at = |t: f64| {
                     let y = view.step.eval(t);
                     let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
                     let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
-                    tr.hip_z_and_rate(&q, &dq)
+                    model.hip_height_and_rate(&q, &dq)
                 };
                 let (z0, v0) = at(t0);
                 let (z1, _) = at(t1);
@@ -148,7 +127,16 @@ impl Observer for HopObserver<'_> {
                 }
                 self.tracker.apex = apex;
             }
+            Phase::Stance { .. } if view.stage_peak_grf_z.is_some() => {
+                // The integrator's own stage evaluations cover the step (four interior points
+                // and its end): no extra evaluation of the dynamics.
+                let peak = view.stage_peak_grf_z.unwrap_or(f64::NEG_INFINITY);
+                if let Some(c) = self.tracker.current.as_mut() {
+                    c.peak_grf_z_n = c.peak_grf_z_n.max(peak);
+                }
+            }
             Phase::Stance { .. } => {
+                // A step cut by an event: sample its valid part.
                 let n = self.tracker.grf_samples;
                 let mut peak = f64::NEG_INFINITY;
                 for i in 1..=n + 1 {

@@ -6,6 +6,7 @@
 //! adapter lives in the binary.
 #![warn(missing_docs)]
 
+mod chol4;
 pub mod closed_loop;
 pub mod engine;
 pub mod hop_table;

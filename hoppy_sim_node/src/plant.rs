@@ -5,6 +5,7 @@ use hoppy_description::{Actuator, HoppyModel, Motor, StepTerms};
 use nalgebra::{Matrix2, Matrix2x4, Matrix4, Vector2, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
+use crate::chol4::Chol4;
 use crate::params::{FidelityMode, SimParams};
 use crate::state::{Phase, StateVector};
 
@@ -341,7 +342,7 @@ fn stall_voltage(m: &Motor, tau: f64) -> f64 {
 
 /// Solves `A x = b` for symmetric positive definite `A` (Cholesky), falling back to LU.
 fn solve_spd(a: &Matrix4<f64>, b: &Vector4<f64>) -> Vector4<f64> {
-    match a.cholesky() {
+    match Chol4::new(a) {
         Some(c) => c.solve(b),
         None => a.lu().solve(b).unwrap_or_else(|| Vector4::repeat(f64::NAN)),
     }
@@ -351,7 +352,7 @@ fn solve_spd(a: &Matrix4<f64>, b: &Vector4<f64>) -> Vector4<f64> {
 /// `f = -(J A^-1 J^T)^-1 (J A^-1 r + c)`; the factorisation is kept for several right-hand
 /// sides. Singular systems give NaN, which the integrator rejects.
 struct ConstrainedSolver {
-    chol: Option<nalgebra::Cholesky<f64, nalgebra::Const<4>>>,
+    chol: Option<Chol4>,
     j: Matrix2x4<f64>,
     ainv_jt: nalgebra::Matrix4x2<f64>,
     s_inv: Option<Matrix2<f64>>,
@@ -359,10 +360,12 @@ struct ConstrainedSolver {
 
 impl ConstrainedSolver {
     fn new(a: &Matrix4<f64>, j: &Matrix2x4<f64>) -> Self {
-        let chol = a.cholesky();
+        let chol = Chol4::new(a);
         let (ainv_jt, s_inv) = match &chol {
             Some(c) => {
-                let ainv_jt = c.solve(&j.transpose());
+                let row = |k: usize| Vector4::new(j[(k, 0)], j[(k, 1)], j[(k, 2)], j[(k, 3)]);
+                let ainv_jt =
+                    nalgebra::Matrix4x2::from_columns(&[c.solve(&row(0)), c.solve(&row(1))]);
                 let s: Matrix2<f64> = j * ainv_jt;
                 (ainv_jt, s.try_inverse())
             }

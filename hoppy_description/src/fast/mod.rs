@@ -47,8 +47,10 @@
 //! # Ok::<(), hoppy_description::DescriptionError>(())
 //! ```
 
+mod boom_leg;
 mod pass;
 
+pub use boom_leg::BoomLeg;
 pub use pass::{FastFrames, FastTerms};
 
 use nalgebra::{Matrix3, SVector, Vector3};

@@ -205,6 +205,11 @@ impl Dopri5 {
         (100.0 * h0).min(h1).min(self.h_max).min(span)
     }
 
+    /// Evaluations of `f` per attempt of [`Self::step`] (stages 2 to 7; the first is the given
+    /// `dy`). The accepted attempt is the last thing `step` does, so the last this many calls
+    /// of `f` are the accepted step's stages (at `t + c h`, c = 1/5, 3/10, 4/5, 8/9, 1, 1).
+    pub const EVALS_PER_ATTEMPT: usize = 6;
+
     /// Takes one accepted step from `(t, y)` with `dy = f(t, y)` towards `t_end` (never past it),
     /// retrying with smaller steps as needed.
     pub fn step<const N: usize, F>(
@@ -255,7 +260,7 @@ impl Dopri5 {
             );
             let y1 = y + (k1 * A71 + k3 * A73 + k4 * A74 + k5 * A75 + k6 * A76) * h;
             let k7 = f(t1, &y1);
-            self.stats.rhs_evals += 6;
+            self.stats.rhs_evals += Self::EVALS_PER_ATTEMPT as u64;
             let err = (k1 * E1 + k3 * E3 + k4 * E4 + k5 * E5 + k6 * E6 + k7 * E7) * h;
             let en = self.err_norm(&err, y, &y1);
             if !en.is_finite() || y1.iter().any(|v| !v.is_finite()) {
