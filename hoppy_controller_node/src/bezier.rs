@@ -10,29 +10,25 @@
 /// assert_eq!(bezier(&[2.0, 5.0, -1.0], 1.0), -1.0);
 /// ```
 pub fn bezier(alpha: &[f64], s: f64) -> f64 {
-    let Some(m) = alpha.len().checked_sub(1) else {
-        return 0.0;
-    };
-    let s1 = 1.0 - s;
-    // Powers of (1 - s) by repeated products (the controller evaluates this at every
-    // evaluation of the dynamics; `powi` is a libcall).
+    // de Casteljau on a stack copy (the controller evaluates this at every evaluation of the
+    // dynamics; `powi` is a libcall).
     const MAX: usize = 16;
-    if m >= MAX {
+    let n = alpha.len();
+    if n == 0 {
+        return 0.0;
+    }
+    if n > MAX {
         return bezier_powi(alpha, s);
     }
-    let mut s1_pow = [1.0; MAX];
-    for j in 1..=m {
-        s1_pow[j] = s1_pow[j - 1] * s1;
+    let t = 1.0 - s;
+    let mut b = [0.0; MAX];
+    b[..n].copy_from_slice(alpha);
+    for r in 1..n {
+        for i in 0..n - r {
+            b[i] = b[i] * t + b[i + 1] * s;
+        }
     }
-    let mut binom = 1.0;
-    let mut s_pow = 1.0;
-    let mut sum = 0.0;
-    for (k, a) in alpha.iter().enumerate() {
-        sum += a * binom * s_pow * s1_pow[m - k];
-        binom = binom * (m - k) as f64 / (k + 1) as f64;
-        s_pow *= s;
-    }
-    sum
+    b[0]
 }
 
 /// [`bezier`] for any degree, with `powi`.
@@ -66,6 +62,7 @@ mod tests {
     #[test]
     fn high_degrees_agree_with_the_powi_form() {
         let a: Vec<f64> = (0..20).map(|k| (k as f64 * 0.7).sin()).collect();
+        assert_eq!(bezier(&[], 0.3), 0.0);
         for n in [1, 2, 5, 15, 16, 17, 20] {
             for i in 0..=10 {
                 let s = i as f64 / 10.0;

@@ -82,13 +82,8 @@ pub struct StepTerms {
     pub bias: Q,
     /// Toe position, world, m.
     pub toe_position: Vector3<f64>,
-    /// Toe velocity, world, m/s.
-    pub toe_velocity: Vector3<f64>,
-    /// Toe Jacobian (3x4).
-    pub toe_jacobian: Matrix3x4<f64>,
-    /// Toe `dJ/dt dq`, m/s^2.
-    pub toe_jdot_dq: Vector3<f64>,
-    /// Contact terms, when a touchdown point was given.
+    /// Contact terms, when a touchdown point was given (the toe's Jacobian and `dJ dq` are
+    /// computed only then).
     pub contact: Option<ContactTerms>,
 }
 
@@ -487,27 +482,38 @@ impl HoppyModel {
         self.gravity
     }
 
-    /// Everything one simulator step needs, in one pass: `M`, bias, toe
-    /// position/velocity/Jacobian/`dJ dq`, and for a touchdown point `pf` the contact
-    /// Jacobian `Jhc` and `dJhc dq`. Uses the fast kernel ([`crate::fast`]); bit-identical to
-    /// the individual methods ([`HoppyModel::mass_matrix`], [`HoppyModel::bias`], ...).
+    /// Everything one simulator step needs, in one pass: `M`, bias, toe position, and for a
+    /// touchdown point `pf` the contact Jacobian `Jhc` and `dJhc dq`. Uses the closed form
+    /// ([`BoomLeg`]) or the fast kernel ([`crate::fast`]); bit-identical to the individual
+    /// methods ([`HoppyModel::mass_matrix`], [`HoppyModel::bias`], ...).
     pub fn step_terms(&self, q: &Q, dq: &Q, pf: Option<&Vector3<f64>>) -> StepTerms {
-        let t = self.kernel_terms(q, dq);
-        let contact = pf.map(|pf| {
+        let contact_of = |jac: &Matrix3x4<f64>, jdot: &Vector3<f64>, pf: &Vector3<f64>| {
             let rows = ContactFrame::at_touchdown(pf).held_rows();
             ContactTerms {
-                jacobian: rows * t.point_jacobian,
-                jdot_dq: rows * t.point_jdot_dq,
+                jacobian: rows * jac,
+                jdot_dq: rows * jdot,
             }
-        });
-        StepTerms {
-            mass_matrix: t.mass_matrix,
-            bias: t.bias,
-            toe_position: t.point_position,
-            toe_velocity: t.point_velocity,
-            toe_jacobian: t.point_jacobian,
-            toe_jdot_dq: t.point_jdot_dq,
-            contact,
+        };
+        match (&self.closed, pf) {
+            // Flight: the toe's motion is not needed.
+            (Some(c), None) => {
+                let (mass_matrix, bias, toe_position) = c.dynamics(q, dq);
+                StepTerms {
+                    mass_matrix,
+                    bias,
+                    toe_position,
+                    contact: None,
+                }
+            }
+            _ => {
+                let t = self.kernel_terms(q, dq);
+                StepTerms {
+                    mass_matrix: t.mass_matrix,
+                    bias: t.bias,
+                    toe_position: t.point_position,
+                    contact: pf.map(|pf| contact_of(&t.point_jacobian, &t.point_jdot_dq, pf)),
+                }
+            }
         }
     }
 
@@ -522,8 +528,7 @@ impl HoppyModel {
         let bias = motion.inverse_dynamics_with(&bodies, &self.gravity);
         let toe_position = self.toe_world(&kin);
         let toe_jacobian = kin.jacobian_of_world_point(Some(self.toe_body), &toe_position);
-        let (toe_velocity, toe_jdot_dq) =
-            motion.world_point_motion(Some(self.toe_body), &toe_position);
+        let (_, toe_jdot_dq) = motion.world_point_motion(Some(self.toe_body), &toe_position);
         let contact = pf.map(|pf| {
             let rows = ContactFrame::at_touchdown(pf).held_rows();
             ContactTerms {
@@ -535,9 +540,6 @@ impl HoppyModel {
             mass_matrix,
             bias,
             toe_position,
-            toe_velocity,
-            toe_jacobian,
-            toe_jdot_dq,
             contact,
         }
     }

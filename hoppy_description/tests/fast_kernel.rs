@@ -208,9 +208,12 @@ proptest! {
         assert_close("M", &fast.mass_matrix, &generic.mass_matrix)?;
         assert_close("bias", &fast.bias, &generic.bias)?;
         assert_close("toe position", &fast.toe_position, &generic.toe_position)?;
-        assert_close("toe velocity", &fast.toe_velocity, &generic.toe_velocity)?;
-        assert_close("toe Jacobian", &fast.toe_jacobian, &generic.toe_jacobian)?;
-        assert_close("toe dJ dq", &fast.toe_jdot_dq, &generic.toe_jdot_dq)?;
+        // Flight: the same M, bias and toe, no contact terms.
+        let flight = model.step_terms(&q, &dq, None);
+        prop_assert_eq!(flight.mass_matrix, fast.mass_matrix);
+        prop_assert_eq!(flight.bias, fast.bias);
+        prop_assert_eq!(flight.toe_position, fast.toe_position);
+        prop_assert!(flight.contact.is_none());
         let (fc, gc) = (fast.contact.unwrap(), generic.contact.unwrap());
         assert_close("Jhc", &fc.jacobian, &gc.jacobian)?;
         assert_close("dJhc dq", &fc.jdot_dq, &gc.jdot_dq)?;

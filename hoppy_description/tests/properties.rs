@@ -268,9 +268,7 @@ proptest! {
         let st = model.step_terms(&q, &dq, Some(&pf));
         prop_assert_eq!(st.mass_matrix, model.mass_matrix(&q));
         prop_assert_eq!(st.bias, model.bias(&q, &dq));
-        prop_assert_eq!(st.toe_jacobian, model.toe_jacobian(&q));
-        prop_assert_eq!(st.toe_jdot_dq, model.toe_jdot_dq(&q, &dq));
-        prop_assert_eq!(st.toe_velocity, model.toe_velocity(&q, &dq));
+        prop_assert_eq!(st.toe_position, model.toe_position(&q));
         let ct = st.contact.unwrap();
         prop_assert_eq!(ct.jacobian, jhc);
         prop_assert_eq!(ct.jdot_dq, model.contact_jdot_dq(&q, &dq, &pf));

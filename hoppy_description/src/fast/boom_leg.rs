@@ -445,6 +445,44 @@ impl BoomLeg {
     /// Everything at once, as [`FastChain::terms`]: `M(q)`, bias `C dq + G`, and the tracked
     /// point's position, velocity, Jacobian and `dJ/dt dq` (world).
     pub fn terms(&self, q: &Vector4<f64>, dq: &Vector4<f64>) -> FastTerms<4> {
+        let (mass_matrix, bias, point_position, motion) = self.pass::<true>(q, dq);
+        let (point_velocity, point_jacobian, point_jdot_dq) =
+            motion.unwrap_or((V3::zeros(), Matrix3x4::zeros(), V3::zeros()));
+        FastTerms {
+            mass_matrix,
+            bias,
+            point_position,
+            point_velocity,
+            point_jacobian,
+            point_jdot_dq,
+        }
+    }
+
+    /// `M(q)`, the bias and the tracked point's position only (what a flight phase needs):
+    /// the same bits as [`Self::terms`], without the point's motion.
+    pub fn dynamics(
+        &self,
+        q: &Vector4<f64>,
+        dq: &Vector4<f64>,
+    ) -> (Matrix4<f64>, Vector4<f64>, V3) {
+        let (m, bias, point, _) = self.pass::<false>(q, dq);
+        (m, bias, point)
+    }
+
+    /// The kernel: with `POINT_MOTION`, also the tracked point's velocity, Jacobian and
+    /// `dJ/dt dq`.
+    #[inline(always)]
+    #[allow(clippy::type_complexity)]
+    fn pass<const POINT_MOTION: bool>(
+        &self,
+        q: &Vector4<f64>,
+        dq: &Vector4<f64>,
+    ) -> (
+        Matrix4<f64>,
+        Vector4<f64>,
+        V3,
+        Option<(V3, Matrix3x4<f64>, V3)>,
+    ) {
         let pose = self.pose(q);
         let tw = self.twists(&pose);
         let Twists { a1, b1, b2, b4 } = tw;
@@ -486,16 +524,21 @@ impl BoomLeg {
 
         // The tracked point's velocity and `dJ/dt dq` (its acceleration at ddq = 0, less
         // the lift).
-        let vel = v4 + w4.cross(&toe);
-        let acc = a4 + al4.cross(&toe) + w4.cross(&vel) - lift;
-        FastTerms {
-            mass_matrix: self.mass_matrix_of(&tw, &thigh, &shank),
+        let motion = POINT_MOTION.then(|| {
+            let vel = v4 + w4.cross(&toe);
+            let acc = a4 + al4.cross(&toe) + w4.cross(&vel) - lift;
+            (
+                Self::to_world(&pose.trig, &vel),
+                Self::jacobian_of(&pose, &tw),
+                Self::to_world(&pose.trig, &acc),
+            )
+        });
+        (
+            self.mass_matrix_of(&tw, &thigh, &shank),
             bias,
-            point_position: self.point_of(&pose),
-            point_velocity: Self::to_world(&pose.trig, &vel),
-            point_jacobian: Self::jacobian_of(&pose, &tw),
-            point_jdot_dq: Self::to_world(&pose.trig, &acc),
-        }
+            self.point_of(&pose),
+            motion,
+        )
     }
 
     /// `M(q)` alone (the same bits as [`Self::terms`]).
