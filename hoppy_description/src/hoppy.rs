@@ -292,7 +292,7 @@ impl HoppyModel {
     /// Bias `C(q, dq) dq + G(q)`, N m.
     pub fn bias(&self, q: &Q, dq: &Q) -> Q {
         match &self.closed {
-            Some(c) => c.terms(q, dq).bias,
+            Some(c) => c.dynamics(q, dq).1,
             None => self.fast.bias(q, dq),
         }
     }
