@@ -4,7 +4,7 @@
 //! every quantity must agree to 1e-12 relative, the per-quantity methods must equal the
 //! combined call bit for bit, and the HOPPY layer must agree with its generic reference.
 
-use hoppy_description::fast::{BoomLeg, FastChain};
+use hoppy_description::fast::{BoomLeg, FastChain, FastTerms};
 use hoppy_description::{Chain, FrameId, HoppyModel, PACKAGED_URDF, Q, TOE_LINK};
 use nalgebra::{SMatrix, SVector, Vector3};
 use proptest::prelude::*;
@@ -89,18 +89,15 @@ fn assert_close<const R: usize, const C: usize>(
     Ok(())
 }
 
-/// Every fast quantity against the generic chain at one state, for the point `point` in
-/// `frame`.
-fn compare<const N: usize>(
+/// Kernel terms against the generic chain at one state, for the point `point` in `frame`.
+fn check_terms<const N: usize>(
+    t: &FastTerms<N>,
     chain: &Chain<N>,
     frame: FrameId,
     point: &Vector3<f64>,
     q: &SVector<f64, N>,
     dq: &SVector<f64, N>,
 ) -> Result<(), TestCaseError> {
-    let fast = FastChain::new(chain, &G, frame, point);
-    let t = fast.terms(q, dq);
-
     let kin = chain.kinematics(q);
     let motion = kin.motion(dq, None);
     assert_close("M", &t.mass_matrix, &kin.mass_matrix())?;
@@ -126,6 +123,22 @@ fn compare<const N: usize>(
         &motion.point_acceleration(frame, point),
     )?;
     prop_assert_eq!(t.mass_matrix, t.mass_matrix.transpose());
+    Ok(())
+}
+
+/// Every fast quantity against the generic chain at one state, for the point `point` in
+/// `frame`.
+fn compare<const N: usize>(
+    chain: &Chain<N>,
+    frame: FrameId,
+    point: &Vector3<f64>,
+    q: &SVector<f64, N>,
+    dq: &SVector<f64, N>,
+) -> Result<(), TestCaseError> {
+    let fast = FastChain::new(chain, &G, frame, point);
+    let t = fast.terms(q, dq);
+    check_terms(&t, chain, frame, point, q, dq)?;
+    let kin = chain.kinematics(q);
 
     // Frames: every body pose, joint frame pose and axis.
     let frames = fast.frames(q);
@@ -271,28 +284,8 @@ fn compare_boom_leg(q: &Q, dq: &Q, point: &Vector3<f64>) -> Result<(), TestCaseE
     let toe = chain.frame_id(TOE_LINK).unwrap();
     let fast = FastChain::new(chain, &G, toe, point);
     let closed = BoomLeg::from_chain(&fast).expect("HOPPY has the boom-leg shape");
-    let t = closed.terms(q, dq);
+    check_terms(&closed.terms(q, dq), chain, toe, point, q, dq)?;
     let kin = chain.kinematics(q);
-    let motion = kin.motion(dq, None);
-    assert_close("M", &t.mass_matrix, &kin.mass_matrix())?;
-    assert_close("bias", &t.bias, &motion.inverse_dynamics(&G))?;
-    assert_close("point", &t.point_position, &kin.point_position(toe, point))?;
-    assert_close(
-        "Jacobian",
-        &t.point_jacobian,
-        &kin.point_jacobian(toe, point),
-    )?;
-    assert_close(
-        "velocity",
-        &t.point_velocity,
-        &motion.point_velocity(toe, point),
-    )?;
-    assert_close(
-        "dJ dq",
-        &t.point_jdot_dq,
-        &motion.point_acceleration(toe, point),
-    )?;
-    prop_assert_eq!(t.mass_matrix, t.mass_matrix.transpose());
     let hip = kin.joint_frame_pose(2);
     assert_close("hip", &closed.hip_position(q), &hip.translation)?;
     let (z, rate) = closed.hip_height_and_rate(q, dq);
