@@ -335,6 +335,9 @@ pub fn outside(socket: &Path, target: Option<ViewTarget>) -> anyhow::Result<()> 
     let mut seen = false;
     loop {
         if nix::unistd::getppid() != parent {
+            // The wrapper died without its cleanup (SIGKILL): the namespaced hoppy gets
+            // SIGTERM from the kernel; remove what the wrapper would have.
+            remove_wrapper_dir(socket);
             break;
         }
         let exists = socket.exists();
@@ -348,9 +351,47 @@ pub fn outside(socket: &Path, target: Option<ViewTarget>) -> anyhow::Result<()> 
     Ok(())
 }
 
+/// Removes the socket and its directory, if that is one the `./hoppy` wrapper made
+/// (`hoppy-view.*`) and nothing else is left in it.
+fn remove_wrapper_dir(socket: &Path) {
+    let Some(dir) = socket.parent() else { return };
+    let ours = dir
+        .file_name()
+        .and_then(|n| n.to_str())
+        .is_some_and(|n| n.starts_with("hoppy-view."));
+    if ours {
+        let _ = std::fs::remove_file(socket);
+        // Fails, harmlessly, while anything else is in it.
+        let _ = std::fs::remove_dir(dir);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn only_the_wrappers_own_directory_is_removed() {
+        let root = tmp("wrapper_dir");
+        let ours = root.join("hoppy-view.abc123");
+        std::fs::create_dir_all(&ours).unwrap();
+        std::fs::write(ours.join("view.sock"), b"").unwrap();
+        remove_wrapper_dir(&ours.join("view.sock"));
+        assert!(!ours.exists());
+        // Another directory, or one with something else in it, stays.
+        let other = root.join("elsewhere");
+        std::fs::create_dir_all(&other).unwrap();
+        std::fs::write(other.join("view.sock"), b"").unwrap();
+        remove_wrapper_dir(&other.join("view.sock"));
+        assert!(other.join("view.sock").exists());
+        let busy = root.join("hoppy-view.busy");
+        std::fs::create_dir_all(&busy).unwrap();
+        std::fs::write(busy.join("view.sock"), b"").unwrap();
+        std::fs::write(busy.join("keep"), b"").unwrap();
+        remove_wrapper_dir(&busy.join("view.sock"));
+        assert!(busy.join("keep").exists());
+        let _ = std::fs::remove_dir_all(&root);
+    }
 
     fn tmp(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("hoppy_bridge_{}_{name}", std::process::id()));

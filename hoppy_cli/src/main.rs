@@ -77,6 +77,32 @@ fn served_view(args: &[std::ffi::OsString]) -> Option<bridge::ViewTarget> {
     }
 }
 
+/// Set by the `./hoppy` wrapper to its own pid for the hoppy it starts in the network
+/// namespace (its direct child).
+const WRAPPER_PID_VAR: &str = "HOPPY_WRAPPER_PID";
+
+/// Under the `./hoppy` wrapper: ask the kernel for SIGTERM when the wrapper dies. A SIGKILLed
+/// wrapper cannot forward anything, and without this the namespaced hoppy (and the nodes it
+/// supervises) would run on, orphaned; SIGTERM stops it as Ctrl-C does. Runs before any
+/// thread starts, and clears the variable so that processes hoppy starts do not inherit it.
+fn die_with_wrapper() -> Result<(), String> {
+    let Some(value) = std::env::var_os(WRAPPER_PID_VAR) else {
+        return Ok(());
+    };
+    std::env::remove_var(WRAPPER_PID_VAR);
+    let wrapper: i32 = value
+        .to_str()
+        .and_then(|v| v.parse().ok())
+        .ok_or_else(|| format!("{WRAPPER_PID_VAR}={value:?} is not a process id"))?;
+    nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM)
+        .map_err(|e| format!("cannot follow the ./hoppy wrapper (prctl): {e}"))?;
+    // The wrapper may have died before the request: then we are someone else's child already.
+    if nix::unistd::getppid().as_raw() != wrapper {
+        return Err("the ./hoppy wrapper that started this process is gone".into());
+    }
+    Ok(())
+}
+
 fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
@@ -85,6 +111,10 @@ fn main() -> std::process::ExitCode {
         )
         .with_writer(std::io::stderr)
         .init();
+    if let Err(e) = die_with_wrapper() {
+        eprintln!("hoppy: error: {e}");
+        return std::process::ExitCode::FAILURE;
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(args) => run::run(args),
