@@ -5,20 +5,13 @@
 //! DDS traffic stays in a private network namespace: outside one, the commands run through
 //! `scripts/netns`.
 
-use std::path::Path;
-use std::process::Command;
+use hoppy_test_support::netns_command;
 
 fn hoppy(args: &[&str]) -> String {
-    let exe = env!("CARGO_BIN_EXE_hoppy");
-    let mut cmd = if std::env::var("HOPPY_IN_NETNS").as_deref() == Ok("1") {
-        Command::new(exe)
-    } else {
-        let netns = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/netns");
-        let mut c = Command::new(netns);
-        c.arg(exe);
-        c
-    };
-    let out = cmd.args(args).output().expect("running hoppy");
+    let out = netns_command(env!("CARGO_BIN_EXE_hoppy"))
+        .args(args)
+        .output()
+        .expect("running hoppy");
     assert!(
         out.status.success(),
         "hoppy {args:?} failed: {}",

@@ -12,61 +12,16 @@
 
 use std::io::{BufRead, BufReader, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+use std::process::{ChildStdin, ChildStdout, Command, Stdio};
 use std::time::{Duration, Instant};
+
+use hoppy_test_support::{in_netns, KillOnDrop, TempDir};
 
 const SPEED: f64 = 1.0;
 /// Wall time the loop runs before it is judged (the first hops accelerate from rest).
 const SETTLE: Duration = Duration::from_secs(5);
 /// Wall time over which it is judged.
 const WINDOW: Duration = Duration::from_secs(8);
-
-/// Stops a child (SIGINT, then SIGKILL) if the test fails before doing it.
-struct Stop(Child);
-
-impl Drop for Stop {
-    fn drop(&mut self) {
-        if let Ok(None) = self.0.try_wait() {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-}
-
-fn in_netns(test: &str) -> bool {
-    if std::env::var("HOPPY_IN_NETNS").as_deref() == Ok("1") {
-        return true;
-    }
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/netns");
-    let exe = std::env::current_exe().expect("test executable");
-    let status = Command::new(script)
-        .arg(exe)
-        .args([test, "--exact", "--nocapture", "--test-threads=1"])
-        .status()
-        .expect("scripts/netns (unshare) must work to run DDS tests");
-    assert!(
-        status.success(),
-        "{test} failed inside the network namespace"
-    );
-    false
-}
-
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new() -> Self {
-        let p = std::env::temp_dir().join(format!("hoppy-hw-loop-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).expect("temp dir");
-        Self(p)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
 
 /// One answer of the fake microcontroller's `plant` command.
 #[derive(Debug, Clone, Copy)]
@@ -78,7 +33,7 @@ struct Truth {
 }
 
 struct FakeMcu {
-    child: Stop,
+    child: KillOnDrop,
     stdin: ChildStdin,
     stdout: BufReader<ChildStdout>,
 }
@@ -146,9 +101,9 @@ fn driver_and_controller_hop_the_fake_microcontroller() {
 
 /// One run of the loop, judged; the report, or why it is not hopping as it should.
 fn attempt(bins: &Path) -> Result<String, String> {
-    let dir = TempDir::new();
-    let link = dir.0.join("mcu");
-    let params = dir.0.join("params.yaml");
+    let dir = TempDir::new("hw_loop");
+    let link = dir.path().join("mcu");
+    let params = dir.path().join("params.yaml");
     // The calibration pose is the simulated robot's start pose (it is held there until the
     // motors are enabled). The stall timeout is relaxed from 30 ms: on a shared 2-core CI box
     // the fake microcontroller, a user-space thread, can be descheduled that long, which a real
@@ -170,7 +125,7 @@ fn attempt(bins: &Path) -> Result<String, String> {
     let stdin = mcu_child.stdin.take().expect("stdin");
     let stdout = BufReader::new(mcu_child.stdout.take().expect("stdout"));
     let mut mcu = FakeMcu {
-        child: Stop(mcu_child),
+        child: KillOnDrop(mcu_child),
         stdin,
         stdout,
     };
@@ -182,7 +137,7 @@ fn attempt(bins: &Path) -> Result<String, String> {
     );
 
     let launch_file = concat!(env!("CARGO_MANIFEST_DIR"), "/../launch/hardware.launch.xml");
-    let log = std::fs::File::create(dir.0.join("launch.log")).expect("log");
+    let log = std::fs::File::create(dir.path().join("launch.log")).expect("log");
     let launch = Command::new(bins.join("hoppy"))
         .arg("launch")
         .arg(launch_file)
@@ -195,7 +150,7 @@ fn attempt(bins: &Path) -> Result<String, String> {
         .stderr(log)
         .spawn()
         .expect("starting hoppy launch");
-    let mut launch = Stop(launch);
+    let mut launch = KillOnDrop(launch);
 
     let t0 = Instant::now();
     let mut samples: Vec<(Duration, Truth)> = Vec::new();
@@ -203,7 +158,7 @@ fn attempt(bins: &Path) -> Result<String, String> {
         std::thread::sleep(Duration::from_millis(250));
         samples.push((t0.elapsed(), mcu.truth()));
         if let Ok(Some(status)) = launch.0.try_wait() {
-            let log = std::fs::read_to_string(dir.0.join("launch.log")).unwrap_or_default();
+            let log = std::fs::read_to_string(dir.path().join("launch.log")).unwrap_or_default();
             panic!("hoppy launch ended early ({status}):\n{log}");
         }
     }
@@ -217,7 +172,7 @@ fn attempt(bins: &Path) -> Result<String, String> {
     let stats = mcu.ask("stats");
     let _ = writeln!(mcu.stdin, "quit");
     let _ = mcu.child.0.wait();
-    let log = std::fs::read_to_string(dir.0.join("launch.log")).unwrap_or_default();
+    let log = std::fs::read_to_string(dir.path().join("launch.log")).unwrap_or_default();
     let judged: Vec<Truth> = samples
         .iter()
         .filter(|(at, _)| *at >= SETTLE)

@@ -13,6 +13,8 @@
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
+use hoppy_test_support::{netns_command, TempDir};
+
 /// Host A's and host B's addresses on the veth link.
 const ADDR_A: &str = "10.231.7.1/24";
 const ADDR_B: &str = "10.231.7.2/24";
@@ -76,19 +78,6 @@ fn bin_dir() -> PathBuf {
         })
 }
 
-fn in_netns(program: &str, args: &[&str]) -> Command {
-    if std::env::var("HOPPY_IN_NETNS").as_deref() == Ok("1") {
-        let mut c = Command::new(program);
-        c.args(args);
-        c
-    } else {
-        let netns = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scripts/netns");
-        let mut c = Command::new(netns);
-        c.arg(program).args(args);
-        c
-    }
-}
-
 fn field(line: &str, key: &str) -> Option<f64> {
     line.split_whitespace()
         .filter_map(|w| w.split_once('='))
@@ -104,25 +93,23 @@ fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
         "the node binaries are not in {} (cargo build --release --bins, or set HOPPY_BIN_DIR)",
         bin_dir().display()
     );
-    let out = std::env::temp_dir().join(format!("hoppy_two_host_{}", std::process::id()));
-    std::fs::create_dir_all(&out).expect("output directory");
+    let out_dir = TempDir::new("two_host");
+    let out = out_dir.path();
     let script = SCRIPT
         .replace("'\"$ADDR_B\"'", ADDR_B)
         .replace("'\"$ADDR_A\"'", ADDR_A);
     let bin = bin_dir();
-    let result = in_netns(
-        "bash",
-        &[
+    let result = netns_command("bash")
+        .args([
             "-c",
             &script,
             "two_host",
             hoppy_exe(),
             bin.to_str().expect("utf-8 path"),
             out.to_str().expect("utf-8 path"),
-        ],
-    )
-    .output()
-    .expect("running bash");
+        ])
+        .output()
+        .expect("running bash");
     let stdout = String::from_utf8_lossy(&result.stdout);
     let read = |name: &str| std::fs::read_to_string(out.join(name)).unwrap_or_default();
     if let Some(reason) = stdout.lines().find_map(|l| l.strip_prefix("SKIP: ")) {
@@ -187,5 +174,4 @@ fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
         field(last, "latency_p50_us").unwrap_or(f64::NAN),
         field(last, "latency_p99_us").unwrap_or(f64::NAN),
     );
-    let _ = std::fs::remove_dir_all(&out);
 }

@@ -18,24 +18,24 @@ use std::time::{Duration, Instant};
 
 use hoppy_analysis::SyntheticGait;
 use hoppy_description::HoppyModel;
+use hoppy_test_support::{TempDir, IN_NETNS_VAR};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 
 const WAIT: Duration = Duration::from_secs(60);
 
 /// A checkout-shaped directory: the real `hoppy` script and `scripts/`, and this build's
-/// binary as `target/release/hoppy`; a runtime dir for the sockets; a bag.
+/// binary as `target/release/hoppy`; a runtime dir for the sockets; a bag. Removed on drop.
 struct Sandbox {
-    root: PathBuf,
+    root: TempDir,
     runtime: PathBuf,
     bag: PathBuf,
 }
 
 impl Sandbox {
     fn new(name: &str) -> Sandbox {
-        let root =
-            std::env::temp_dir().join(format!("hoppy_view_bridge_{}_{name}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&root);
+        let dir = TempDir::new(&format!("view_bridge_{name}"));
+        let root = dir.path();
         let repo = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
         std::fs::create_dir_all(root.join("target/release")).unwrap();
         std::os::unix::fs::symlink(repo.join("hoppy"), root.join("hoppy")).unwrap();
@@ -54,13 +54,17 @@ impl Sandbox {
         };
         gait.write_bag(&bag, &HoppyModel::packaged().unwrap())
             .unwrap();
-        Sandbox { root, runtime, bag }
+        Sandbox {
+            root: dir,
+            runtime,
+            bag,
+        }
     }
 
     fn hoppy(&self, args: &[&str]) -> Command {
-        let mut c = Command::new(self.root.join("hoppy"));
+        let mut c = Command::new(self.root.path().join("hoppy"));
         c.args(args)
-            .env_remove("HOPPY_IN_NETNS")
+            .env_remove(IN_NETNS_VAR)
             .env_remove("HOPPY_VIEW_SOCKET")
             .env_remove("HOPPY_VIEW_PUBLIC_ADDR")
             .env("HOPPY_SKIP_BUILD", "1")
@@ -96,12 +100,6 @@ impl Sandbox {
             .unwrap()
             .map(|d| d.unwrap().path())
             .collect()
-    }
-}
-
-impl Drop for Sandbox {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.root);
     }
 }
 
@@ -450,7 +448,7 @@ fn a_busy_port_is_one_clear_line_and_the_command_goes_on() {
 fn the_exit_code_is_hoppys_and_commands_without_a_view_pass_through() {
     let sb = Sandbox::new("codes");
     let port = free_port();
-    let missing = sb.root.join("no_such_bag");
+    let missing = sb.root.path().join("no_such_bag");
     let mut run = Running::start(sb.hoppy(&[
         "view",
         "--bag",

@@ -8,7 +8,7 @@
 //! a domain of their own; run it inside the project's network namespace all the same:
 //! `scripts/netns cargo test --release -p hoppy_controller_node --test node_process`.
 
-use std::process::{Child, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use hoppy_ros::env::{DiscoveryRange, RosEnv};
@@ -18,24 +18,16 @@ use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{Bool, Float64, Header};
 use hoppy_ros::msgs::{Contact, MotorVoltage};
 use hoppy_ros::{qos, NodeBuilder, Publisher, Subscription};
+use hoppy_test_support::KillOnDrop;
 
 const MS: i64 = 1_000_000;
-
-struct Node(Child);
-
-impl Drop for Node {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
 
 fn domain() -> u16 {
     // A domain per run (and per test binary), away from 0.
     100 + (std::process::id() % 100) as u16
 }
 
-fn spawn_node(domain: u16) -> Node {
+fn spawn_node(domain: u16) -> KillOnDrop {
     let child = Command::new(env!("CARGO_BIN_EXE_hoppy_controller_node"))
         // A generous contact wait: the test checks the pairing, and on a loaded CI box a
         // contact can arrive more than the default 5 ms after its joint state.
@@ -54,7 +46,7 @@ fn spawn_node(domain: u16) -> Node {
         .stdin(Stdio::null())
         .spawn()
         .expect("spawn hoppy_controller_node");
-    Node(child)
+    KillOnDrop(child)
 }
 
 struct Peer {

@@ -4,11 +4,12 @@
 #[allow(dead_code)]
 mod common;
 
-use common::rig::{params, Rig, TempDir};
+use common::rig::{params, Rig};
 use hoppy_driver_node::core::{DriverCore, LinkState, ZeroReason};
 use hoppy_driver_node::fake_mcu::{FakeMcu, Fault};
 use hoppy_driver_node::link::DriverLink;
 use hoppy_driver_node::transport::SerialConnector;
+use hoppy_test_support::TempDir;
 use std::time::Duration;
 
 #[test]
@@ -71,8 +72,8 @@ fn port_vanishes_and_comes_back() {
 
 #[test]
 fn missing_port_backs_off_then_connects_when_it_appears() {
-    let dir = TempDir::new("backoff");
-    let link_path = dir.0.join("late_mcu");
+    let dir = TempDir::new("driver_backoff");
+    let link_path = dir.path().join("late_mcu");
     let p = params(&link_path.display().to_string());
     let connector = SerialConnector {
         path: p.link.port.clone(),

@@ -3,10 +3,6 @@
 //! diagnostics come out, `/motor_voltage` reaches the motors, `~/command estop` zeroes them,
 //! SIGTERM stops the node cleanly.
 
-#[allow(dead_code)]
-mod common;
-
-use common::rig::TempDir;
 use hoppy_driver_node::fake_mcu::FakeMcu;
 use hoppy_ros::env::RosEnv;
 use hoppy_ros::msgs::diagnostic_msgs::DiagnosticArray;
@@ -14,39 +10,9 @@ use hoppy_ros::msgs::sensor_msgs::JointState;
 use hoppy_ros::msgs::std_msgs::{self, Header};
 use hoppy_ros::msgs::{Contact, MotorVoltage};
 use hoppy_ros::{qos, NodeBuilder};
+use hoppy_test_support::{in_netns, KillOnDrop, TempDir};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-/// Kills the driver if the test fails before stopping it.
-struct KillOnDrop(std::process::Child);
-
-impl Drop for KillOnDrop {
-    fn drop(&mut self) {
-        if let Ok(None) = self.0.try_wait() {
-            let _ = self.0.kill();
-            let _ = self.0.wait();
-        }
-    }
-}
-
-/// DDS must stay on loopback in a private namespace: re-run this test inside one.
-fn in_netns(test: &str) -> bool {
-    if std::env::var("HOPPY_IN_NETNS").as_deref() == Ok("1") {
-        return true;
-    }
-    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/netns");
-    let exe = std::env::current_exe().unwrap();
-    let status = Command::new(script)
-        .arg(exe)
-        .args([test, "--exact", "--nocapture", "--test-threads=1"])
-        .status()
-        .expect("scripts/netns (unshare) must work to run DDS tests");
-    assert!(
-        status.success(),
-        "{test} failed inside the network namespace"
-    );
-    false
-}
 
 #[test]
 fn node_over_ros_with_the_fake_mcu() {
@@ -54,8 +20,8 @@ fn node_over_ros_with_the_fake_mcu() {
         return;
     }
     let domain = (100 + std::process::id() % 100).to_string();
-    let dir = TempDir::new("ros");
-    let link = dir.0.join("mcu");
+    let dir = TempDir::new("driver_ros");
+    let link = dir.path().join("mcu");
     let mcu = FakeMcu::open(Some(&link)).unwrap();
 
     let driver = Command::new(env!("CARGO_BIN_EXE_hoppy_driver_node"))

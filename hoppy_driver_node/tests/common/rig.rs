@@ -5,7 +5,7 @@ use hoppy_driver_node::core::{DriverCore, DriverParams, LinkState, SensorSample}
 use hoppy_driver_node::fake_mcu::FakeMcu;
 use hoppy_driver_node::link::DriverLink;
 use hoppy_driver_node::transport::SerialConnector;
-use std::path::PathBuf;
+use hoppy_test_support::TempDir;
 use std::time::{Duration, Instant};
 
 /// Rigs in one test binary run one at a time: each is two 1 kHz loops with timing
@@ -22,27 +22,6 @@ pub struct Rig {
     _serial: std::sync::MutexGuard<'static, ()>,
 }
 
-/// A temp dir removed on drop.
-pub struct TempDir(pub PathBuf);
-
-impl TempDir {
-    pub fn new(tag: &str) -> Self {
-        let d = std::env::temp_dir().join(format!(
-            "hoppy_driver_{tag}_{}_{}",
-            std::process::id(),
-            Instant::now().elapsed().as_nanos()
-        ));
-        std::fs::create_dir_all(&d).unwrap();
-        Self(d)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 pub fn params(port: &str) -> DriverParams {
     let mut p = DriverParams::default();
     p.link.port = port.to_string();
@@ -56,8 +35,8 @@ impl Rig {
 
     pub fn with_params(tag: &str, f: impl FnOnce(&mut DriverParams)) -> Self {
         let serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-        let dir = TempDir::new(tag);
-        let link_path = dir.0.join("mcu");
+        let dir = TempDir::new(&format!("driver_{tag}"));
+        let link_path = dir.path().join("mcu");
         let mcu = FakeMcu::open(Some(&link_path)).unwrap();
         let mut p = params(&link_path.display().to_string());
         f(&mut p);

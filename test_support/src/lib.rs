@@ -1,0 +1,10 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+
+mod netns;
+mod process;
+mod temp;
+
+pub use netns::{in_netns, netns_command, IN_NETNS_VAR, NETNS_SCRIPT};
+pub use process::KillOnDrop;
+pub use temp::TempDir;
