@@ -4,9 +4,9 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use hoppy_launch::{PlanOptions, Resolver};
+use hoppy_test_support::TempDir;
 
 pub fn data() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data")
@@ -20,17 +20,9 @@ pub fn fake_node() -> String {
     bin().join("fake_node").display().to_string()
 }
 
-/// A fresh directory under the system temp dir.
+/// A fresh directory under the system temp dir, kept: callers hold only its path.
 pub fn scratch(tag: &str) -> PathBuf {
-    static N: AtomicUsize = AtomicUsize::new(0);
-    let d = std::env::temp_dir().join(format!(
-        "hoppy_launch_{tag}_{}_{}",
-        std::process::id(),
-        N.fetch_add(1, Ordering::SeqCst)
-    ));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+    TempDir::new(&format!("launch_{tag}")).keep()
 }
 
 pub fn env() -> BTreeMap<String, String> {
