@@ -11,6 +11,7 @@
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
 use std::os::unix::fs::FileTypeExt;
+use std::os::unix::process::ExitStatusExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::sync::mpsc::{channel, Receiver};
@@ -391,6 +392,30 @@ fn the_view_answers_on_this_loopback_through_the_wrapper() {
         TcpStream::connect(("127.0.0.1", port)).is_err(),
         "the bridge still listens"
     );
+}
+
+#[test]
+fn a_wrapper_killed_with_sigkill_takes_hoppy_and_the_bridge_down() {
+    let sb = Sandbox::new("sigkill");
+    let mut run = sb.replay(0);
+    let _ = run.url();
+    let bag = sb.bag.to_str().unwrap().to_string();
+    let procs = || namespaces_of(&["--bag", &bag]);
+    assert_eq!(procs().len(), 2, "{:?}", procs());
+    // SIGKILL: the wrapper can neither trap it nor forward anything, nor clean up.
+    run.signal(Signal::SIGKILL);
+    let (status, _) = run.wait();
+    assert_eq!(status.signal(), Some(Signal::SIGKILL as i32), "{status}");
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while !procs().is_empty() || !sb.leftovers().is_empty() {
+        assert!(
+            Instant::now() < deadline,
+            "20 s after the wrapper's SIGKILL: still running {:?}, left {:?}",
+            procs(),
+            sb.leftovers()
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
 }
 
 #[test]
