@@ -150,22 +150,26 @@ fn node_over_ros_with_the_fake_mcu() {
     let _ = cmd.publish(std_msgs::String {
         data: "estop".into(),
     });
+    // The outputs can read zero a moment before the firmware has counted the e-stop frame:
+    // wait for both.
     let t = Instant::now();
-    let mut zero = false;
+    let (mut zero, mut estopped) = (false, false);
     while t.elapsed() < Duration::from_secs(3) {
         let _ = volts.publish(MotorVoltage {
             header: Header::default(),
             name: vec![],
             volts: vec![3.0, -3.0],
         });
-        if mcu.stats().outputs == [0.0, 0.0] {
-            zero = true;
+        let stats = mcu.stats();
+        zero = stats.outputs == [0.0, 0.0];
+        estopped = stats.firmware.estops >= 1;
+        if zero && estopped {
             break;
         }
         std::thread::sleep(Duration::from_millis(2));
     }
     assert!(zero, "e-stop did not zero the motors: {:?}", mcu.stats());
-    assert!(mcu.stats().firmware.estops >= 1);
+    assert!(estopped, "the firmware saw no e-stop: {:?}", mcu.stats());
 
     // SIGTERM: clean exit.
     nix::sys::signal::kill(
