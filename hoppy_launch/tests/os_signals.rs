@@ -27,11 +27,14 @@ struct Launcher {
     seen: Vec<String>,
     /// Pipes that reached their end.
     closed: usize,
+    /// The launch file's directory, removed when the launcher is dropped.
+    _dir: hoppy_test_support::TempDir,
 }
 
 impl Launcher {
     fn start(xml: &str) -> Launcher {
-        let dir = scratch("os");
+        let dir_guard = scratch("os");
+        let dir = dir_guard.path();
         let f = dir.join("t.launch.xml");
         std::fs::write(&f, xml).unwrap();
         let mut child = Command::new(mini_launch())
@@ -59,6 +62,7 @@ impl Launcher {
             lines: rx,
             seen: Vec::new(),
             closed: 0,
+            _dir: dir_guard,
         }
     }
 

@@ -10,10 +10,11 @@ use hoppy_launch::{plan, LaunchError};
 
 #[test]
 fn node_command_line_is_what_launch_ros_builds() {
-    let dir = scratch("argv");
+    let dir_guard = scratch("argv");
+    let dir = dir_guard.path();
     let p = plan(
         Path::new("nodes.launch.xml"),
-        &options(&dir, &[("speed", "1.25")]),
+        &options(dir, &[("speed", "1.25")]),
     )
     .unwrap();
     assert_eq!(p.processes.len(), 2);
@@ -91,8 +92,9 @@ fn node_command_line_is_what_launch_ros_builds() {
 
 #[test]
 fn arguments_lets_groups_and_includes() {
-    let dir = scratch("args");
-    let mut opts = options(&dir, &[]);
+    let dir_guard = scratch("args");
+    let dir = dir_guard.path();
+    let mut opts = options(dir, &[]);
     opts.env.insert("HOPPY_TEST_ENV".into(), "from-env".into());
     let p = plan(Path::new("args.launch.xml"), &opts).unwrap();
     let argv: Vec<Vec<String>> = p.processes.iter().map(|p| p.argv[1..].to_vec()).collect();
@@ -123,7 +125,7 @@ fn arguments_lets_groups_and_includes() {
     // An override switches the conditional processes; env fallback applies.
     let p = plan(
         Path::new("args.launch.xml"),
-        &options(&dir, &[("mode", "physical")]),
+        &options(dir, &[("mode", "physical")]),
     )
     .unwrap();
     let argv: Vec<Vec<String>> = p.processes.iter().map(|p| p.argv[1..].to_vec()).collect();
@@ -143,10 +145,11 @@ fn arguments_lets_groups_and_includes() {
 
 #[test]
 fn argument_errors_name_the_argument() {
-    let dir = scratch("argerr");
+    let dir_guard = scratch("argerr");
+    let dir = dir_guard.path();
     match plan(
         Path::new("args.launch.xml"),
-        &options(&dir, &[("mode", "fast")]),
+        &options(dir, &[("mode", "fast")]),
     ) {
         Err(LaunchError::InvalidChoice {
             name,
@@ -170,7 +173,7 @@ fn argument_errors_name_the_argument() {
         ),
     )
     .unwrap();
-    match plan(&f, &options(&dir, &[("who", "x")])) {
+    match plan(&f, &options(dir, &[("who", "x")])) {
         Err(LaunchError::MissingArgument { name, .. }) => assert_eq!(name, "who"),
         other => panic!("unexpected {other:?}"),
     }
@@ -181,11 +184,11 @@ fn argument_errors_name_the_argument() {
         "<launch>\n<arg name=\"port\" description=\"serial port\"/>\n</launch>",
     )
     .unwrap();
-    let err = plan(&f, &options(&dir, &[])).unwrap_err();
+    let err = plan(&f, &options(dir, &[])).unwrap_err();
     assert!(err.to_string().contains("port:=VALUE"), "{err}");
-    assert!(plan(&f, &options(&dir, &[("port", "/dev/x")])).is_ok());
+    assert!(plan(&f, &options(dir, &[("port", "/dev/x")])).is_ok());
     // Undeclared command-line arguments are warned about.
-    let p = plan(&f, &options(&dir, &[("port", "/dev/x"), ("prot", "1")])).unwrap();
+    let p = plan(&f, &options(dir, &[("port", "/dev/x"), ("prot", "1")])).unwrap();
     assert!(
         p.messages.iter().any(|m| m.contains("`prot`")),
         "{:?}",
@@ -195,7 +198,8 @@ fn argument_errors_name_the_argument() {
 
 #[test]
 fn conditions_and_substitution_errors() {
-    let dir = scratch("cond");
+    let dir_guard = scratch("cond");
+    let dir = dir_guard.path();
     let f = dir.join("c.launch.xml");
     std::fs::write(
         &f,
@@ -206,7 +210,7 @@ fn conditions_and_substitution_errors() {
          </launch>",
     )
     .unwrap();
-    assert_eq!(plan(&f, &options(&dir, &[])).unwrap().processes.len(), 3);
+    assert_eq!(plan(&f, &options(dir, &[])).unwrap().processes.len(), 3);
     // As in ROS 2 launch (Jazzy): an empty quoted argument of $(equals) is the text "[]".
     let q = dir.join("quirk.launch.xml");
     std::fs::write(
@@ -218,7 +222,7 @@ fn conditions_and_substitution_errors() {
          <executable cmd=\"fake_node d\" if=\"$(equals $(var e) '[]')\"/></launch>",
     )
     .unwrap();
-    let names: Vec<String> = plan(&q, &options(&dir, &[]))
+    let names: Vec<String> = plan(&q, &options(dir, &[]))
         .unwrap()
         .processes
         .iter()
@@ -226,13 +230,13 @@ fn conditions_and_substitution_errors() {
         .collect();
     assert_eq!(names, s(&["a", "c"]));
     assert_eq!(
-        plan(&f, &options(&dir, &[("on", "0")]))
+        plan(&f, &options(dir, &[("on", "0")]))
             .unwrap()
             .processes
             .len(),
         0
     );
-    match plan(&f, &options(&dir, &[("on", "maybe")])) {
+    match plan(&f, &options(dir, &[("on", "maybe")])) {
         Err(LaunchError::Condition { at, value, .. }) => {
             assert_eq!(value, "maybe");
             assert_eq!(at.line, 3);
@@ -244,19 +248,20 @@ fn conditions_and_substitution_errors() {
         "<launch>\n\n<executable cmd=\"fake_node $(var nope)\"/></launch>",
     )
     .unwrap();
-    let err = plan(&f, &options(&dir, &[])).unwrap_err();
+    let err = plan(&f, &options(dir, &[])).unwrap_err();
     let msg = err.to_string();
     assert!(msg.contains(":3") && msg.contains("`nope`"), "{msg}");
     std::fs::write(&f, "<launch><executable cmd=\"$(eval 1+1)\"/></launch>").unwrap();
     assert!(matches!(
-        plan(&f, &options(&dir, &[])),
+        plan(&f, &options(dir, &[])),
         Err(LaunchError::Unsupported { .. })
     ));
 }
 
 #[test]
 fn packages_and_executables_must_exist() {
-    let dir = scratch("pkgs");
+    let dir_guard = scratch("pkgs");
+    let dir = dir_guard.path();
     let f = dir.join("p.launch.xml");
     std::fs::write(
         &f,
@@ -264,7 +269,7 @@ fn packages_and_executables_must_exist() {
     )
     .unwrap();
     assert!(matches!(
-        plan(&f, &options(&dir, &[])),
+        plan(&f, &options(dir, &[])),
         Err(LaunchError::PackageNotFound { .. })
     ));
     std::fs::write(
@@ -273,11 +278,11 @@ fn packages_and_executables_must_exist() {
     )
     .unwrap();
     assert!(matches!(
-        plan(&f, &options(&dir, &[])),
+        plan(&f, &options(dir, &[])),
         Err(LaunchError::ExecutableNotFound { .. })
     ));
     // A dry run shows where it would be and says it does not exist.
-    let mut opts = options(&dir, &[]);
+    let mut opts = options(dir, &[]);
     opts.require_executables = false;
     let p = plan(&f, &opts).unwrap();
     assert!(!p.processes[0].program_exists);
@@ -290,18 +295,20 @@ fn packages_and_executables_must_exist() {
 
 #[test]
 fn include_cycles_are_detected() {
-    let dir = scratch("cycle");
+    let dir_guard = scratch("cycle");
+    let dir = dir_guard.path();
     let f = dir.join("self.launch.xml");
     std::fs::write(&f, "<launch><include file=\"$(filename)\"/></launch>").unwrap();
     assert!(matches!(
-        plan(&f, &options(&dir, &[])),
+        plan(&f, &options(dir, &[])),
         Err(LaunchError::IncludeCycle { .. })
     ));
 }
 
 #[test]
 fn launch_prefix_shell_and_timeouts() {
-    let dir = scratch("prefix");
+    let dir_guard = scratch("prefix");
+    let dir = dir_guard.path();
     let f = dir.join("x.launch.xml");
     std::fs::write(
         &f,
@@ -311,7 +318,7 @@ fn launch_prefix_shell_and_timeouts() {
          </launch>",
     )
     .unwrap();
-    let p = plan(&f, &options(&dir, &[("sigkill_timeout", "2")])).unwrap();
+    let p = plan(&f, &options(dir, &[("sigkill_timeout", "2")])).unwrap();
     let env_path = p.processes[0].argv[0].clone();
     assert_eq!(p.processes[0].argv, s(&["env", "FOO=1", &fake_node(), "a"]));
     assert_eq!(env_path, "env");

@@ -4,6 +4,8 @@
 mod common;
 
 use std::path::Path;
+
+use hoppy_test_support::TempDir;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -21,12 +23,15 @@ fn opts(capture: &Arc<Capture>) -> RunOptions {
     }
 }
 
-/// Plans `xml` (written to a scratch file) with extra arguments.
-fn plan_of(tag: &str, xml: &str, args: &[(&str, &str)]) -> Plan {
-    let dir = scratch(tag);
+/// Plans `xml` (written to a scratch file) with extra arguments; the scratch directory (with
+/// the parameter files the plan refers to) lives as long as the returned guard.
+fn plan_of(tag: &str, xml: &str, args: &[(&str, &str)]) -> (Plan, TempDir) {
+    let dir_guard = scratch(tag);
+    let dir = dir_guard.path();
     let f = dir.join("t.launch.xml");
     std::fs::write(&f, xml).unwrap();
-    plan(&f, &options(&dir.join("params"), args)).unwrap()
+    let p = plan(&f, &options(&dir.join("params"), args)).unwrap();
+    (p, dir_guard)
 }
 
 /// Waits until every process printed `ready` (or the timeout).
@@ -58,8 +63,9 @@ fn lines_of(c: &Capture, label: &str) -> Vec<String> {
 
 #[test]
 fn processes_receive_exactly_the_planned_argv_and_env() {
-    let dir = scratch("real_argv");
-    let p = plan(Path::new("nodes.launch.xml"), &options(&dir, &[])).unwrap();
+    let dir_guard = scratch("real_argv");
+    let dir = dir_guard.path();
+    let p = plan(Path::new("nodes.launch.xml"), &options(dir, &[])).unwrap();
     let c = Arc::new(Capture::default());
     let o = opts(&c);
     let stop = o.stop.clone();
@@ -96,7 +102,7 @@ fn processes_receive_exactly_the_planned_argv_and_env() {
 
 #[test]
 fn stop_request_is_forwarded_once_as_sigint() {
-    let p = plan_of(
+    let (p, _dir) = plan_of(
         "fwd",
         "<launch><executable cmd=\"fake_node one\" name=\"a\" output=\"screen\"/>\
          <executable cmd=\"fake_node two\" name=\"b\" output=\"screen\"/></launch>",
@@ -126,7 +132,7 @@ fn stop_request_is_forwarded_once_as_sigint() {
 
 #[test]
 fn sigterm_request_is_forwarded_as_sigterm() {
-    let p = plan_of(
+    let (p, _dir) = plan_of(
         "term",
         "<launch><executable cmd=\"fake_node\" name=\"a\" output=\"screen\"/></launch>",
         &[],
@@ -145,7 +151,7 @@ fn sigterm_request_is_forwarded_as_sigterm() {
 
 #[test]
 fn one_death_stops_the_others_and_fails_the_launch() {
-    let p = plan_of(
+    let (p, _dir) = plan_of(
         "death",
         "<launch>\
            <executable cmd=\"fake_node\" name=\"survivor\" output=\"screen\"/>\
@@ -180,7 +186,7 @@ fn one_death_stops_the_others_and_fails_the_launch() {
 
 #[test]
 fn clean_exit_also_stops_the_launch_successfully() {
-    let p = plan_of(
+    let (p, _dir) = plan_of(
         "clean",
         "<launch>\
            <executable cmd=\"fake_node\" name=\"server\" output=\"screen\"/>\
@@ -204,7 +210,7 @@ fn ros_launch_policy_keeps_others_unless_on_exit_shutdown() {
            <executable cmd=\"fake_node\" name=\"long\" output=\"screen\" on_exit=\"shutdown\"><env name=\"FAKE_EXIT\" value=\"0\"/><env name=\"FAKE_AFTER\" value=\"0.6\"/></executable>\
            <executable cmd=\"fake_node\" name=\"server\" output=\"screen\"/>\
          </launch>";
-    let p = plan_of("rospolicy", xml, &[]);
+    let (p, _dir) = plan_of("rospolicy", xml, &[]);
     let c = Arc::new(Capture::default());
     let mut o = opts(&c);
     o.policy = ExitPolicy::RosLaunch;
@@ -221,7 +227,7 @@ fn ros_launch_policy_keeps_others_unless_on_exit_shutdown() {
 
 #[test]
 fn escalation_to_sigterm_and_sigkill() {
-    let p = plan_of(
+    let (p, _dir) = plan_of(
         "escalate",
         "<launch>\
            <executable cmd=\"fake_node\" name=\"stubborn\" output=\"screen\" sigterm_timeout=\"0.2\" sigkill_timeout=\"0.2\">\
@@ -253,7 +259,7 @@ fn escalation_to_sigterm_and_sigkill() {
 
 #[test]
 fn second_request_escalates_immediately() {
-    let p = plan_of(
+    let (p, _dir) = plan_of(
         "again",
         "<launch><executable cmd=\"fake_node\" name=\"x\" output=\"screen\"><env name=\"FAKE_INT\" value=\"ignore\"/></executable></launch>",
         &[],
@@ -278,7 +284,7 @@ fn second_request_escalates_immediately() {
 #[test]
 fn exit_code_after_sigint_counts_as_failure_unless_128_plus_signal() {
     for (code, failed) in [("130", false), ("1", true)] {
-        let p = plan_of(
+        let (p, _dir) = plan_of(
             "intexit",
             &format!(
                 "<launch><executable cmd=\"fake_node\" name=\"x\" output=\"screen\"><env name=\"FAKE_INT_EXIT\" value=\"{code}\"/></executable></launch>"
@@ -298,7 +304,8 @@ fn exit_code_after_sigint_counts_as_failure_unless_128_plus_signal() {
 
 #[test]
 fn spawn_failure_stops_what_started() {
-    let dir = scratch("spawnfail");
+    let dir_guard = scratch("spawnfail");
+    let dir = dir_guard.path();
     let f = dir.join("t.launch.xml");
     let not_exec = dir.join("not_executable");
     std::fs::write(&not_exec, "plain file").unwrap();
@@ -312,7 +319,7 @@ fn spawn_failure_stops_what_started() {
         ),
     )
     .unwrap();
-    let mut o = options(&dir, &[]);
+    let mut o = options(dir, &[]);
     o.require_executables = false;
     let p = plan(&f, &o).unwrap();
     let c = Arc::new(Capture::default());
@@ -326,15 +333,16 @@ fn spawn_failure_stops_what_started() {
 
 #[test]
 fn log_output_goes_to_a_file_and_stderr_still_to_screen() {
-    let p = plan_of(
+    let (p, _dir) = plan_of(
         "logout",
         "<launch><executable cmd=\"fake_node logged\" name=\"l\" output=\"log\"><env name=\"FAKE_EXIT\" value=\"0\"/></executable></launch>",
         &[],
     );
     let c = Arc::new(Capture::default());
-    let logs = scratch("logs");
+    let logs_guard = scratch("logs");
+    let logs = logs_guard.path();
     let mut o = opts(&c);
-    o.log_dir = Some(logs.clone());
+    o.log_dir = Some(logs.to_path_buf());
     let r = run(&p, &o).unwrap();
     assert!(r.success());
     assert!(

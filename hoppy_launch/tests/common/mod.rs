@@ -20,9 +20,9 @@ pub fn fake_node() -> String {
     bin().join("fake_node").display().to_string()
 }
 
-/// A fresh directory under the system temp dir, kept: callers hold only its path.
-pub fn scratch(tag: &str) -> PathBuf {
-    TempDir::new(&format!("launch_{tag}")).keep()
+/// A fresh directory under the system temp dir, removed when the returned guard drops.
+pub fn scratch(tag: &str) -> TempDir {
+    TempDir::new(&format!("launch_{tag}"))
 }
 
 pub fn env() -> BTreeMap<String, String> {
