@@ -1,6 +1,5 @@
 //! Scratch directories that do not pile up under the temp dir.
 
-use std::mem::ManuallyDrop;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
 
@@ -46,13 +45,6 @@ impl TempDir {
     pub fn path(&self) -> &Path {
         &self.0
     }
-
-    /// Keeps the directory (it is not removed) and returns its path: for tests that hand it
-    /// to processes which may outlive this value.
-    pub fn keep(self) -> PathBuf {
-        let mut this = ManuallyDrop::new(self);
-        std::mem::take(&mut this.0)
-    }
 }
 
 impl Drop for TempDir {
@@ -85,14 +77,6 @@ mod tests {
         std::os::unix::fs::symlink("/nonexistent", path.join("link")).expect("symlink");
         drop(dir);
         assert!(!path.exists(), "{} is still there", path.display());
-    }
-
-    #[test]
-    fn a_kept_directory_stays() {
-        let path = TempDir::new("keep").keep();
-        let stayed = path.is_dir();
-        std::fs::remove_dir_all(&path).expect("clean up");
-        assert!(stayed, "{} was removed", path.display());
     }
 
     #[test]
