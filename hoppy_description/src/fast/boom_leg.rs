@@ -2,7 +2,7 @@
 //! (y) carrying a planar two-joint leg (x, x), the tracked point on the last body.
 //!
 //! [`FastChain`] walks any serial chain; this kernel is that same rigid-body algebra written
-//! out once for this shape, which is what makes it several times cheaper:
+//! out once for this shape (2 510 instructions per call against 3 940, `sin_cos` included):
 //!
 //! - every spatial quantity is expressed in one basis, the boom's (body 2, the spec's frame
 //!   2), about one point, the hip axis point. The yaw and pitch axes, the boom's inertia and
@@ -23,8 +23,8 @@ use super::{Anchor, FastChain, FastJoint, FastTerms, LocalAxis};
 
 type V3 = Vector3<f64>;
 
-/// Spatial inertia about the hip axis point, boom basis: mass, first moment `m c` and the
-/// rotational inertia about that point.
+/// Spatial inertia about a reference point (in the kernel: the hip axis point, boom basis):
+/// mass, first moment `m c` and the rotational inertia about that point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Inertia {
     mass: f64,
