@@ -10,7 +10,7 @@ use clap::{Args, ValueEnum};
 use hoppy_controller_node::{
     ControllerInput, HoppingController, HoppingParams, ReferenceController, ReferenceGains,
 };
-use hoppy_description::HoppyModel;
+use hoppy_description::{HoppyModel, StepTerms};
 use hoppy_sim_node::closed_loop;
 use hoppy_sim_node::integrator::Tolerances;
 use hoppy_sim_node::state::StateVector;
@@ -306,15 +306,14 @@ pub fn run(args: SimArgs) -> Result<()> {
                 bail!("--speed and --controller-params apply to --controller hopping");
             }
             let ctrl = ReferenceController::new(&model, ReferenceGains::default());
-            let m = model.clone();
-            let mut law = move |t: f64, y: &StateVector, ph: &Phase| {
+            let mut law = move |t: f64, y: &StateVector, ph: &Phase, terms: &StepTerms| {
                 let q = y.fixed_rows::<4>(0).into_owned();
                 let dq = y.fixed_rows::<4>(4).into_owned();
                 let td = match ph {
                     Phase::Stance { t_touchdown, .. } => Some(*t_touchdown),
                     Phase::Flight => None,
                 };
-                Command::Torque(ctrl.torque(&m, t, &q, &dq, td))
+                Command::Torque(ctrl.torque_with_foot(t, &q, &dq, td, &terms.foot_in_hip))
             };
             let mut state = engine.initial_state();
             let mut tracker = HopTracker::new(&model, &state);

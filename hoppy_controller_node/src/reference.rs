@@ -5,7 +5,7 @@
 //! every evaluation of the dynamics exactly as the original does.
 
 use hoppy_description::HoppyModel;
-use nalgebra::{Vector2, Vector4};
+use nalgebra::{Matrix2, Vector2, Vector4};
 use serde::{Deserialize, Serialize};
 
 use crate::bezier::bezier;
@@ -82,8 +82,22 @@ impl ReferenceController {
         dq: &Vector4<f64>,
         touchdown: Option<f64>,
     ) -> [f64; 2] {
+        self.torque_with_foot(t, q, dq, touchdown, &model.foot_in_hip_with_jacobian(q))
+    }
+
+    /// [`Self::torque`] with the foot `(y, z)` in the hip frame and its Jacobian already
+    /// known (from the simulator's step terms at the same state: the same bits as
+    /// [`HoppyModel::foot_in_hip_with_jacobian`], without computing them again).
+    pub fn torque_with_foot(
+        &self,
+        t: f64,
+        q: &Vector4<f64>,
+        dq: &Vector4<f64>,
+        touchdown: Option<f64>,
+        (p, j): &(Vector2<f64>, Matrix2<f64>),
+    ) -> [f64; 2] {
+        let (p, j) = (*p, *j);
         let g = &self.gains;
-        let (p, j) = model.foot_in_hip_with_jacobian(q);
         let dq34 = Vector2::new(dq[2], dq[3]);
         let u = match touchdown {
             None => {

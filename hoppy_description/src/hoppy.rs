@@ -5,7 +5,7 @@ use nalgebra::{Matrix2, Matrix2x4, Matrix3x4, Matrix4, Matrix4x2, Vector2, Vecto
 
 use crate::chain::{Chain, FrameId, Kinematics};
 use crate::error::DescriptionError;
-use crate::fast::{BoomLeg, FastChain, FastTerms};
+use crate::fast::{BoomLeg, FastChain};
 use crate::motor::Motor;
 use crate::params::{Actuator, HoppyParams};
 use crate::urdf::{chain_from_robot, joint_type_name, MovingKind};
@@ -82,6 +82,9 @@ pub struct StepTerms {
     pub bias: Q,
     /// Toe position, world, m.
     pub toe_position: Vector3<f64>,
+    /// The toe `(y, z)` in the hip frame and its Jacobian in `(q3, q4)`: the same bits as
+    /// [`HoppyModel::foot_in_hip_with_jacobian`], for a controller evaluated with the dynamics.
+    pub foot_in_hip: (Vector2<f64>, Matrix2<f64>),
     /// Contact terms, when a touchdown point was given (the toe's Jacobian and `dJ dq` are
     /// computed only then).
     pub contact: Option<ContactTerms>,
@@ -269,15 +272,6 @@ impl HoppyModel {
         }
     }
 
-    /// The rigid-body terms of the kernel in use (closed form, else the fast chain).
-    #[inline]
-    fn kernel_terms(&self, q: &Q, dq: &Q) -> FastTerms<4> {
-        match &self.closed {
-            Some(c) => c.terms(q, dq),
-            None => self.fast.terms(q, dq),
-        }
-    }
-
     /// True when the model runs the closed form of HOPPY's chain shape ([`BoomLeg`]) rather
     /// than the general fast kernel (both agree to rounding).
     pub fn uses_closed_form(&self) -> bool {
@@ -292,7 +286,7 @@ impl HoppyModel {
     /// Bias `C(q, dq) dq + G(q)`, N m.
     pub fn bias(&self, q: &Q, dq: &Q) -> Q {
         match &self.closed {
-            Some(c) => c.dynamics(q, dq).1,
+            Some(c) => c.step(q, dq, false).bias,
             None => self.fast.bias(q, dq),
         }
     }
@@ -494,23 +488,27 @@ impl HoppyModel {
                 jdot_dq: rows * jdot,
             }
         };
-        match (&self.closed, pf) {
-            // Flight: the toe's motion is not needed.
-            (Some(c), None) => {
-                let (mass_matrix, bias, toe_position) = c.dynamics(q, dq);
+        match &self.closed {
+            Some(c) => {
+                // Flight needs no toe motion.
+                let t = c.step(q, dq, pf.is_some());
                 StepTerms {
-                    mass_matrix,
-                    bias,
-                    toe_position,
-                    contact: None,
+                    mass_matrix: t.mass_matrix,
+                    bias: t.bias,
+                    toe_position: t.point,
+                    foot_in_hip: (t.foot_in_hip, t.foot_jacobian_in_hip),
+                    contact: pf
+                        .zip(t.point_motion)
+                        .map(|(pf, (_, jac, jdot))| contact_of(&jac, &jdot, pf)),
                 }
             }
-            _ => {
-                let t = self.kernel_terms(q, dq);
+            None => {
+                let t = self.fast.terms(q, dq);
                 StepTerms {
                     mass_matrix: t.mass_matrix,
                     bias: t.bias,
                     toe_position: t.point_position,
+                    foot_in_hip: self.foot_in_hip_with_jacobian(q),
                     contact: pf.map(|pf| contact_of(&t.point_jacobian, &t.point_jdot_dq, pf)),
                 }
             }
@@ -540,6 +538,7 @@ impl HoppyModel {
             mass_matrix,
             bias,
             toe_position,
+            foot_in_hip: self.foot_in_hip_with_jacobian(q),
             contact,
         }
     }

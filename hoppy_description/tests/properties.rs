@@ -269,6 +269,8 @@ proptest! {
         prop_assert_eq!(st.mass_matrix, model.mass_matrix(&q));
         prop_assert_eq!(st.bias, model.bias(&q, &dq));
         prop_assert_eq!(st.toe_position, model.toe_position(&q));
+        prop_assert_eq!(st.foot_in_hip, model.foot_in_hip_with_jacobian(&q));
+        prop_assert_eq!(model.step_terms(&q, &dq, None).foot_in_hip, st.foot_in_hip);
         let ct = st.contact.unwrap();
         prop_assert_eq!(ct.jacobian, jhc);
         prop_assert_eq!(ct.jdot_dq, model.contact_jdot_dq(&q, &dq, &pf));

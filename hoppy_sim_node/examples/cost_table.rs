@@ -21,7 +21,7 @@ use std::time::Instant;
 
 use hoppy_controller_node::{ControllerInput, HoppingController, HoppingParams};
 use hoppy_controller_node::{ReferenceController, ReferenceGains};
-use hoppy_description::HoppyModel;
+use hoppy_description::{HoppyModel, StepTerms};
 use hoppy_sim_node::integrator::{Stats, Tolerances};
 use hoppy_sim_node::run::run_scenario;
 use hoppy_sim_node::state::StateVector;
@@ -33,16 +33,18 @@ use hoppy_sim_node::{
 /// Simulated seconds of the closed-loop measurement.
 const CLOSED_LOOP_SECONDS: f64 = 5.0;
 
-fn reference_law(model: Arc<HoppyModel>) -> impl FnMut(f64, &StateVector, &Phase) -> Command {
+fn reference_law(
+    model: Arc<HoppyModel>,
+) -> impl FnMut(f64, &StateVector, &Phase, &StepTerms) -> Command {
     let ctrl = ReferenceController::new(&model, ReferenceGains::default());
-    move |t, y, phase| {
+    move |t, y, phase, terms| {
         let q = y.fixed_rows::<4>(0).into_owned();
         let dq = y.fixed_rows::<4>(4).into_owned();
         let td = match phase {
             Phase::Stance { t_touchdown, .. } => Some(*t_touchdown),
             Phase::Flight => None,
         };
-        Command::Torque(ctrl.torque(&model, t, &q, &dq, td))
+        Command::Torque(ctrl.torque_with_foot(t, &q, &dq, td, &terms.foot_in_hip))
     }
 }
 

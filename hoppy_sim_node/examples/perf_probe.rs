@@ -36,15 +36,17 @@ fn main() {
     );
 
     let ctrl = hoppy_controller_node::ReferenceController::new(&model, Default::default());
-    let m2 = model.clone();
-    let mut law = move |t: f64, y: &hoppy_sim_node::state::StateVector, ph: &Phase| {
+    let mut law = move |t: f64,
+                        y: &hoppy_sim_node::state::StateVector,
+                        ph: &Phase,
+                        terms: &hoppy_description::StepTerms| {
         let q = y.fixed_rows::<4>(0).into_owned();
         let dq = y.fixed_rows::<4>(4).into_owned();
         let td = match ph {
             Phase::Stance { t_touchdown, .. } => Some(*t_touchdown),
             Phase::Flight => None,
         };
-        Command::Torque(ctrl.torque(&m2, t, &q, &dq, td))
+        Command::Torque(ctrl.torque_with_foot(t, &q, &dq, td, &terms.foot_in_hip))
     };
     let mut engine =
         Engine::new(model.clone(), SimParams::default(), Scenario::default()).expect("e");

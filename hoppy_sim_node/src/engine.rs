@@ -267,7 +267,8 @@ impl Engine {
 
     /// Integrates from `state` to time `t_end` (or until the stop condition of the scenario
     /// when `stop_at_hops` is true), evaluating `law` for the command at every evaluation of the
-    /// dynamics. A held command is `|_, _, _| cmd`.
+    /// dynamics. A held command is `|_, _, _, _| cmd`. The law gets the rigid-body terms of the state as well (the
+    /// reference controller reads the foot in the hip frame from them).
     pub fn advance<L, O>(
         &mut self,
         state: &mut SimState,
@@ -277,7 +278,7 @@ impl Engine {
         observer: &mut O,
     ) -> Result<StopReason, SimError>
     where
-        L: FnMut(f64, &StateVector, &Phase) -> Command,
+        L: FnMut(f64, &StateVector, &Phase, &StepTerms) -> Command,
         O: Observer + ?Sized,
     {
         self.advance_inner(state, t_end, stop_at_hops, false, law, observer)
@@ -297,7 +298,7 @@ impl Engine {
         observer: &mut O,
     ) -> Result<StopReason, SimError>
     where
-        L: FnMut(f64, &StateVector, &Phase) -> Command,
+        L: FnMut(f64, &StateVector, &Phase, &StepTerms) -> Command,
         O: Observer + ?Sized,
     {
         if !t_end.is_finite() {
@@ -347,9 +348,16 @@ impl Engine {
             let (dy0, mut g0) = match fsal.take() {
                 Some(v) => v,
                 None => {
-                    let cmd = law(state.t, &state.y, &phase);
+                    let memo = self.memo.as_ref();
+                    let terms = memo
+                        .and_then(|m| m.terms_for(&state.y, &phase))
+                        .unwrap_or_else(|| plant.terms(&state.y, &phase));
+                    let cmd = law(state.t, &state.y, &phase, &terms);
                     let ext = Vector3::from(scenario.kick_force(state.t));
-                    let ev = self.evaluate(&state.y, &phase, &cmd, &ext);
+                    let ev = match memo.map(|m| m.lookup(&state.y, &phase, &cmd, &ext)) {
+                        Some(Reuse::Evaluation(ev)) => ev,
+                        _ => plant.evaluate_with(&terms, &state.y, &phase, &cmd, &ext),
+                    };
                     (ev.dy, event_value(&ev))
                 }
             };
@@ -389,15 +397,13 @@ impl Engine {
             let mut stage_grf = [f64::NEG_INFINITY; Dopri5::EVALS_PER_ATTEMPT];
             let mut stage_next = 0usize;
             let mut rhs = |t: f64, y: &StateVector| -> StateVector {
-                let cmd = law(t, y, &phase);
+                let terms = plant.terms(y, &phase);
+                let cmd = law(t, y, &phase, &terms);
                 let ext = Vector3::from(scenario.kick_force(t));
-                let ev = if held {
-                    let terms = plant.terms(y, &phase);
+                if held {
                     last_terms = Some(terms);
-                    plant.evaluate_with(&terms, y, &phase, &cmd, &ext)
-                } else {
-                    plant.evaluate(y, &phase, &cmd, &ext)
-                };
+                }
+                let ev = plant.evaluate_with(&terms, y, &phase, &cmd, &ext);
                 last_stage = Some((cmd, ext, ev));
                 stage_grf[stage_next % Dopri5::EVALS_PER_ATTEMPT] =
                     ev.grf.map_or(f64::NEG_INFINITY, |f| f[1]);
@@ -433,9 +439,10 @@ impl Engine {
                         p.z - ground - terrain.height_at(p.x, p.y) + TOUCHDOWN_DEPTH
                     }
                     Phase::Stance { .. } => {
-                        let cmd = law(t, &y, &phase);
+                        let terms = plant.terms(&y, &phase);
+                        let cmd = law(t, &y, &phase, &terms);
                         let ext = Vector3::from(scenario.kick_force(t));
-                        event_value(&plant.evaluate(&y, &phase, &cmd, &ext))
+                        event_value(&plant.evaluate_with(&terms, &y, &phase, &cmd, &ext))
                     }
                 }
             };
@@ -470,9 +477,10 @@ impl Engine {
                         }
                     }
                     let y = step.eval(t);
-                    let cmd = law(t, &y, &phase);
+                    let terms = plant.terms(&y, &phase);
+                    let cmd = law(t, &y, &phase, &terms);
                     let ext = Vector3::from(scenario.kick_force(t));
-                    (y, plant.evaluate(&y, &phase, &cmd, &ext))
+                    (y, plant.evaluate_with(&terms, &y, &phase, &cmd, &ext))
                 };
                 let stage_peak_grf_z = (phase.in_contact()
                     && crossing.is_none()
@@ -596,7 +604,7 @@ impl Engine {
         last_event_t: &mut f64,
     ) -> Result<bool, SimError>
     where
-        L: FnMut(f64, &StateVector, &Phase) -> Command,
+        L: FnMut(f64, &StateVector, &Phase, &StepTerms) -> Command,
         O: Observer + ?Sized,
     {
         match state.phase {
@@ -608,7 +616,8 @@ impl Engine {
             Phase::Stance {
                 pf, t_touchdown, ..
             } => {
-                let cmd = law(state.t, &state.y, &state.phase);
+                let terms = self.plant().terms(&state.y, &state.phase);
+                let cmd = law(state.t, &state.y, &state.phase, &terms);
                 let ext = Vector3::from(self.scenario.kick_force(state.t));
                 let as_original = crossing && self.params.mode == FidelityMode::Reference;
                 if as_original || self.plant().free_toe_acceleration_z(&state.y, &cmd, &ext) >= 0.0
@@ -647,7 +656,7 @@ impl Engine {
             });
         }
         let t_end = state.t + dt;
-        self.advance_inner(state, t_end, false, true, &mut |_, _, _| cmd, observer)?;
+        self.advance_inner(state, t_end, false, true, &mut |_, _, _, _| cmd, observer)?;
         // Land exactly on the period boundary despite rounding in the sum.
         state.t = t_end;
         Ok(())

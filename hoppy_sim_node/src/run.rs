@@ -1,6 +1,7 @@
 //! A whole headless run: the scenario from its start state to its stop condition, with the
 //! hop table and the events.
 
+use hoppy_description::StepTerms;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{Engine, Event, Observer, StopReason};
@@ -33,7 +34,7 @@ pub fn run_scenario<L>(
     extra: &mut dyn Observer,
 ) -> Result<RunResult, SimError>
 where
-    L: FnMut(f64, &StateVector, &Phase) -> Command,
+    L: FnMut(f64, &StateVector, &Phase, &StepTerms) -> Command,
 {
     let mut state = engine.initial_state();
     let model = engine.model_arc();

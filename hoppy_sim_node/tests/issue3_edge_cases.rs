@@ -3,6 +3,7 @@
 
 mod common;
 
+use hoppy_description::StepTerms;
 use hoppy_sim_node::run::run_scenario;
 use hoppy_sim_node::state::StateVector;
 use hoppy_sim_node::{
@@ -21,7 +22,7 @@ impl Observer for EventLog {
     }
 }
 
-fn zero_torque(_t: f64, _y: &StateVector, _p: &Phase) -> Command {
+fn zero_torque(_t: f64, _y: &StateVector, _p: &Phase, _terms: &StepTerms) -> Command {
     Command::Torque([0.0; 2])
 }
 

@@ -276,6 +276,35 @@ impl Trig {
     }
 }
 
+/// The toe `(y, z)` from the hip axis point and its Jacobian in `(q3, q4)`, from the knee and
+/// the toe in the boom basis.
+#[inline(always)]
+fn foot_of(knee: &V3, toe: &V3) -> (Vector2<f64>, Matrix2<f64>) {
+    let (hip_col, knee_col) = (x_cross(toe), x_cross(&(toe - knee)));
+    (
+        Vector2::new(toe.y, toe.z),
+        Matrix2::new(hip_col.y, knee_col.y, hip_col.z, knee_col.z),
+    )
+}
+
+/// One evaluation of [`BoomLeg::step`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoomLegStep {
+    /// `M(q)`, kg m^2.
+    pub mass_matrix: Matrix4<f64>,
+    /// `C(q, dq) dq + G(q)`, N m.
+    pub bias: Vector4<f64>,
+    /// The tracked point, world, m.
+    pub point: Vector3<f64>,
+    /// The toe `(y, z)` in the hip frame (the spec's frame 2 about the hip axis point), m.
+    pub foot_in_hip: Vector2<f64>,
+    /// Its Jacobian with respect to `(q3, q4)`.
+    pub foot_jacobian_in_hip: Matrix2<f64>,
+    /// With `point_motion`: the tracked point's velocity (m/s), Jacobian (3x4) and
+    /// `dJ/dt dq` (m/s^2), world.
+    pub point_motion: Option<(Vector3<f64>, Matrix3x4<f64>, Vector3<f64>)>,
+}
+
 /// A configuration: its trigonometry, the knee and the tracked point (boom basis, from the
 /// hip axis point).
 #[derive(Debug, Clone, Copy)]
@@ -445,44 +474,36 @@ impl BoomLeg {
     /// Everything at once, as [`FastChain::terms`]: `M(q)`, bias `C dq + G`, and the tracked
     /// point's position, velocity, Jacobian and `dJ/dt dq` (world).
     pub fn terms(&self, q: &Vector4<f64>, dq: &Vector4<f64>) -> FastTerms<4> {
-        let (mass_matrix, bias, point_position, motion) = self.pass::<true>(q, dq);
-        let (point_velocity, point_jacobian, point_jdot_dq) =
-            motion.unwrap_or((V3::zeros(), Matrix3x4::zeros(), V3::zeros()));
+        let t = self.step(q, dq, true);
+        let m = t
+            .point_motion
+            .unwrap_or((V3::zeros(), Matrix3x4::zeros(), V3::zeros()));
         FastTerms {
-            mass_matrix,
-            bias,
-            point_position,
-            point_velocity,
-            point_jacobian,
-            point_jdot_dq,
+            mass_matrix: t.mass_matrix,
+            bias: t.bias,
+            point_position: t.point,
+            point_velocity: m.0,
+            point_jacobian: m.1,
+            point_jdot_dq: m.2,
         }
     }
 
-    /// `M(q)`, the bias and the tracked point's position only (what a flight phase needs):
-    /// the same bits as [`Self::terms`], without the point's motion.
-    pub fn dynamics(
-        &self,
-        q: &Vector4<f64>,
-        dq: &Vector4<f64>,
-    ) -> (Matrix4<f64>, Vector4<f64>, V3) {
-        let (m, bias, point, _) = self.pass::<false>(q, dq);
-        (m, bias, point)
+    /// What a simulator step needs: `M(q)`, the bias, the tracked point, the foot in the hip
+    /// frame with its Jacobian (for a controller, from the same trigonometry), and with
+    /// `point_motion` the point's velocity, Jacobian and `dJ/dt dq` (a flight phase does not
+    /// need them). The same bits as [`Self::terms`] and [`Self::foot_in_hip`].
+    pub fn step(&self, q: &Vector4<f64>, dq: &Vector4<f64>, point_motion: bool) -> BoomLegStep {
+        if point_motion {
+            self.pass::<true>(q, dq)
+        } else {
+            self.pass::<false>(q, dq)
+        }
     }
 
     /// The kernel: with `POINT_MOTION`, also the tracked point's velocity, Jacobian and
     /// `dJ/dt dq`.
     #[inline(always)]
-    #[allow(clippy::type_complexity)]
-    fn pass<const POINT_MOTION: bool>(
-        &self,
-        q: &Vector4<f64>,
-        dq: &Vector4<f64>,
-    ) -> (
-        Matrix4<f64>,
-        Vector4<f64>,
-        V3,
-        Option<(V3, Matrix3x4<f64>, V3)>,
-    ) {
+    fn pass<const POINT_MOTION: bool>(&self, q: &Vector4<f64>, dq: &Vector4<f64>) -> BoomLegStep {
         let pose = self.pose(q);
         let tw = self.twists(&pose);
         let Twists { a1, b1, b2, b4 } = tw;
@@ -533,12 +554,15 @@ impl BoomLeg {
                 Self::to_world(&pose.trig, &acc),
             )
         });
-        (
-            self.mass_matrix_of(&tw, &thigh, &shank),
+        let (foot_in_hip, foot_jacobian_in_hip) = foot_of(&pose.knee, &toe);
+        BoomLegStep {
+            mass_matrix: self.mass_matrix_of(&tw, &thigh, &shank),
             bias,
-            self.point_of(&pose),
-            motion,
-        )
+            point: self.point_of(&pose),
+            foot_in_hip,
+            foot_jacobian_in_hip,
+            point_motion: motion,
+        }
     }
 
     /// `M(q)` alone (the same bits as [`Self::terms`]).
@@ -578,10 +602,6 @@ impl BoomLeg {
     pub fn foot_in_hip(&self, q3: f64, q4: f64) -> (Vector2<f64>, Matrix2<f64>) {
         let (s3, c3, s34, c34) = leg_trig(q3, q4);
         let (knee, toe) = self.leg_points(s3, c3, s34, c34);
-        let (hip_col, knee_col) = (x_cross(&toe), x_cross(&(toe - knee)));
-        (
-            Vector2::new(toe.y, toe.z),
-            Matrix2::new(hip_col.y, knee_col.y, hip_col.z, knee_col.z),
-        )
+        foot_of(&knee, &toe)
     }
 }

@@ -50,7 +50,7 @@
 mod boom_leg;
 mod pass;
 
-pub use boom_leg::BoomLeg;
+pub use boom_leg::{BoomLeg, BoomLegStep};
 pub use pass::{FastFrames, FastTerms};
 
 use nalgebra::{Matrix3, SVector, Vector3};

@@ -56,6 +56,13 @@ pub(super) enum Reuse {
 }
 
 impl Memo {
+    /// The rigid-body terms, if `y` and the foothold are the memo's (bit for bit).
+    pub(super) fn terms_for(&self, y: &StateVector, phase: &Phase) -> Option<StepTerms> {
+        (same_bits(self.y.as_slice(), y.as_slice())
+            && same_foothold(&self.foothold, &phase.foothold()))
+        .then_some(self.terms)
+    }
+
     /// What can be reused for an evaluation at `y` in `phase` under `cmd` and `ext`.
     pub(super) fn lookup(
         &self,

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use hoppy_controller_node::{ReferenceController, ReferenceGains};
-use hoppy_description::HoppyModel;
+use hoppy_description::{HoppyModel, StepTerms};
 use hoppy_sim_node::run::{run_scenario, RunResult};
 use hoppy_sim_node::state::StateVector;
 use hoppy_sim_node::{Command, Engine, Observer, Phase, Scenario, SimParams};
@@ -14,16 +14,18 @@ pub fn model() -> Arc<HoppyModel> {
 }
 
 /// The reference controller as a continuous control law.
-pub fn reference_law(model: Arc<HoppyModel>) -> impl FnMut(f64, &StateVector, &Phase) -> Command {
+pub fn reference_law(
+    model: Arc<HoppyModel>,
+) -> impl FnMut(f64, &StateVector, &Phase, &StepTerms) -> Command {
     let ctrl = ReferenceController::new(&model, ReferenceGains::default());
-    move |t, y, phase| {
+    move |t, y, phase, terms| {
         let q = y.fixed_rows::<4>(0).into_owned();
         let dq = y.fixed_rows::<4>(4).into_owned();
         let td = match phase {
             Phase::Stance { t_touchdown, .. } => Some(*t_touchdown),
             Phase::Flight => None,
         };
-        Command::Torque(ctrl.torque(&model, t, &q, &dq, td))
+        Command::Torque(ctrl.torque_with_foot(t, &q, &dq, td, &terms.foot_in_hip))
     }
 }
 
