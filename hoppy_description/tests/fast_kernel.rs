@@ -180,6 +180,16 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
 
     #[test]
+    fn hoppy_closed_form_matches_generic_chain(
+        q in prop::array::uniform4(angle()),
+        dq in prop::array::uniform4(rate()),
+    ) {
+        let (q, dq) = (Q::from(q), Q::from(dq));
+        compare_boom_leg(&q, &dq, &Vector3::zeros())?;
+        compare_boom_leg(&q, &dq, &Vector3::new(0.01, -0.02, 0.03))?;
+    }
+
+    #[test]
     fn hoppy_fast_kernel_matches_generic_chain(
         q in prop::array::uniform4(angle()),
         dq in prop::array::uniform4(rate()),
@@ -299,20 +309,6 @@ fn compare_boom_leg(q: &Q, dq: &Q, point: &Vector3<f64>) -> Result<(), TestCaseE
     let jl = nalgebra::Matrix2::new(jl[(1, 2)], jl[(1, 3)], jl[(2, 2)], jl[(2, 3)]);
     assert_close("foot Jacobian in hip", &j, &jl)?;
     Ok(())
-}
-
-proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
-
-    #[test]
-    fn hoppy_closed_form_matches_generic_chain(
-        q in prop::array::uniform4(angle()),
-        dq in prop::array::uniform4(rate()),
-    ) {
-        let (q, dq) = (Q::from(q), Q::from(dq));
-        compare_boom_leg(&q, &dq, &Vector3::zeros())?;
-        compare_boom_leg(&q, &dq, &Vector3::new(0.01, -0.02, 0.03))?;
-    }
 }
 
 #[test]
