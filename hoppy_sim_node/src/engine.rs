@@ -267,8 +267,8 @@ impl Engine {
 
     /// Integrates from `state` to time `t_end` (or until the stop condition of the scenario
     /// when `stop_at_hops` is true), evaluating `law` for the command at every evaluation of the
-    /// dynamics. A held command is `|_, _, _, _| cmd`. The law gets the rigid-body terms of the state as well (the
-    /// reference controller reads the foot in the hip frame from them).
+    /// dynamics. The law also gets the rigid-body terms of the state (the reference controller
+    /// reads the foot in the hip frame from them); a held command is `|_, _, _, _| cmd`.
     pub fn advance<L, O>(
         &mut self,
         state: &mut SimState,

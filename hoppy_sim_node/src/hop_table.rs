@@ -127,30 +127,27 @@ impl Observer for HopObserver<'_> {
                 }
                 self.tracker.apex = apex;
             }
-            Phase::Stance { .. } if view.stage_peak_grf_z.is_some() => {
-                // The integrator's own stage evaluations cover the step (four interior points
-                // and its end): no extra evaluation of the dynamics.
-                let peak = view.stage_peak_grf_z.unwrap_or(f64::NEG_INFINITY);
-                if let Some(c) = self.tracker.current.as_mut() {
-                    c.peak_grf_z_n = c.peak_grf_z_n.max(peak);
-                }
-            }
             Phase::Stance { .. } => {
-                // A step cut by an event: sample its valid part.
-                let n = self.tracker.grf_samples;
-                let mut peak = f64::NEG_INFINITY;
-                for i in 1..=n + 1 {
-                    // The last sample is the step's end exactly (the engine has it already).
-                    let t = if i == n + 1 {
-                        t1
-                    } else {
-                        t0 + (t1 - t0) * i as f64 / (n + 1) as f64
-                    };
-                    let (_, ev) = (view.eval)(t);
-                    if let Some(f) = ev.grf {
-                        peak = peak.max(f[1]);
+                // A whole step: the integrator's own stage evaluations cover it (four
+                // interior points and its end), no extra evaluation of the dynamics. A step
+                // cut by an event: sample its valid part.
+                let peak = view.stage_peak_grf_z.unwrap_or_else(|| {
+                    let n = self.tracker.grf_samples;
+                    let mut peak = f64::NEG_INFINITY;
+                    for i in 1..=n + 1 {
+                        // The last sample is the step's end exactly (the engine has it already).
+                        let t = if i == n + 1 {
+                            t1
+                        } else {
+                            t0 + (t1 - t0) * i as f64 / (n + 1) as f64
+                        };
+                        let (_, ev) = (view.eval)(t);
+                        if let Some(f) = ev.grf {
+                            peak = peak.max(f[1]);
+                        }
                     }
-                }
+                    peak
+                });
                 if let Some(c) = self.tracker.current.as_mut() {
                     c.peak_grf_z_n = c.peak_grf_z_n.max(peak);
                 }

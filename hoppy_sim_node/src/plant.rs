@@ -363,7 +363,7 @@ impl ConstrainedSolver {
         let chol = Chol4::new(a);
         let (ainv_jt, s_inv) = match &chol {
             Some(c) => {
-                let row = |k: usize| Vector4::new(j[(k, 0)], j[(k, 1)], j[(k, 2)], j[(k, 3)]);
+                let row = |k: usize| j.row(k).transpose();
                 let ainv_jt =
                     nalgebra::Matrix4x2::from_columns(&[c.solve(&row(0)), c.solve(&row(1))]);
                 let s: Matrix2<f64> = j * ainv_jt;

@@ -71,14 +71,15 @@ impl Memo {
         cmd: &Command,
         ext: &Vector3<f64>,
     ) -> Reuse {
-        if !(same_bits(self.y.as_slice(), y.as_slice())
-            && same_foothold(&self.foothold, &phase.foothold()))
-        {
-            Reuse::Nothing
-        } else if same_command(&self.cmd, cmd) && same_bits(self.ext.as_slice(), ext.as_slice()) {
-            Reuse::Evaluation(self.eval)
-        } else {
-            Reuse::Terms(self.terms)
+        match self.terms_for(y, phase) {
+            None => Reuse::Nothing,
+            Some(_)
+                if same_command(&self.cmd, cmd)
+                    && same_bits(self.ext.as_slice(), ext.as_slice()) =>
+            {
+                Reuse::Evaluation(self.eval)
+            }
+            Some(terms) => Reuse::Terms(terms),
         }
     }
 }
