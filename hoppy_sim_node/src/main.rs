@@ -5,6 +5,7 @@
 
 mod controls;
 mod node;
+mod schedule;
 
 fn main() -> std::process::ExitCode {
     match node::run(std::env::args()) {

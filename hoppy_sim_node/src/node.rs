@@ -27,6 +27,7 @@ use hoppy_sim_node::{
 use nalgebra::{Rotation3, UnitQuaternion};
 
 use crate::controls::SimControls;
+use crate::schedule::{self, Schedule};
 
 const NODE_NAME: &str = "hoppy_sim";
 /// Lockstep, before the first command: how long a sample waits before it is sent again (the
@@ -98,6 +99,8 @@ struct Counters {
     rejected: u64,
     overruns: u64,
     timeouts: u64,
+    /// Realtime: backlogs dropped (see [`Schedule`]).
+    slips: u64,
 }
 
 /// How many published samples are remembered to match their command.
@@ -292,6 +295,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         late = c.late,
         overruns = c.overruns,
         timeouts = c.timeouts,
+        slips = c.slips,
         rejected = c.rejected,
         "simulation stopped ({})",
         match &result {
@@ -628,25 +632,25 @@ fn step_loop(
     let mut check = MotorVoltageCheck::new(&ACTUATED, vmax * 1.0001);
     let mut got_first_command = false;
     let mut last_cmd: Option<(u64, [f64; 2])> = None;
-    let mut wall_start = Instant::now();
+    let mut schedule = Schedule::new(Instant::now(), cfg.period_ns, schedule::MAX_LAG);
     let mut last_diag = Instant::now();
     let mut last_liftoff: Option<(f64, f64, f64)> = None;
     loop {
         if node.shutdown_requested() {
             // Interrupted (Ctrl-C): the run's final state, so that a supervisor such as
             // `hoppy run --view` can still report the distance and simulated time.
-            publish_diagnostics(io, stats, stepper, wall_start)?;
+            publish_diagnostics(io, stats, stepper, &schedule)?;
             std::thread::sleep(INTERRUPT_LINGER);
             return Ok(());
         }
         // Kicks, resets and pauses (a pause shifts the wall-clock schedule).
-        wall_start += controls.before_step(node, stepper)?;
+        schedule.shift(controls.before_step(node, stepper)?);
         let t_ns = stepper.t_ns();
         if cfg.hops.is_some_and(|h| stepper.state().liftoffs >= h)
             || cfg.duration_ns.is_some_and(|d| t_ns >= d)
         {
             stats.stopped = Some(Instant::now());
-            publish_diagnostics(io, stats, stepper, wall_start)?;
+            publish_diagnostics(io, stats, stepper, &schedule)?;
             // Give the reliable writers a moment to deliver the last hop summary before the
             // participant goes away; a supervisor that has everything interrupts it.
             let linger = Instant::now();
@@ -711,7 +715,8 @@ fn step_loop(
                 }
             }
             Stepping::Realtime => {
-                let next_tick = wall_start + Duration::from_nanos((k + 1) * cfg.period_ns);
+                let next_tick = schedule.end_of_step(k, Instant::now());
+                stats.counters.slips = schedule.slips();
                 let mut answered = false;
                 loop {
                     let left = next_tick.saturating_duration_since(Instant::now());
@@ -806,7 +811,7 @@ fn step_loop(
         }
         if last_diag.elapsed() >= Duration::from_secs(1) {
             last_diag = Instant::now();
-            publish_diagnostics(io, stats, stepper, wall_start)?;
+            publish_diagnostics(io, stats, stepper, &schedule)?;
         }
     }
 }
@@ -847,13 +852,13 @@ fn publish_diagnostics(
     io: &Io,
     stats: &LoopStats,
     stepper: &Stepper,
-    wall_start: Instant,
+    schedule: &Schedule,
 ) -> Result<()> {
     let c = &stats.counters;
     let us =
         |d: Option<Duration>| d.map_or("nan".to_string(), |d| (d.as_nanos() / 1000).to_string());
     let sim_t = stepper.state().t;
-    let wall = wall_start.elapsed().as_secs_f64();
+    let wall = schedule.wall_elapsed().as_secs_f64();
     let kv = |k: &str, v: String| KeyValue {
         key: k.into(),
         value: v,
@@ -880,6 +885,13 @@ fn publish_diagnostics(
                 kv("rejected_commands", c.rejected.to_string()),
                 kv("command_timeouts", c.timeouts.to_string()),
                 kv("overruns", c.overruns.to_string()),
+                // Realtime: how often, and for how long in all, the loop was so far behind
+                // the wall clock that it dropped the backlog (the world paused).
+                kv("slips", c.slips.to_string()),
+                kv(
+                    "slipped_s",
+                    format!("{:.3}", schedule.slipped().as_secs_f64()),
+                ),
                 kv("finished", stats.stopped.is_some().to_string()),
                 // Boom arc from yaw zero: the mean speed is distance_m / sim_time_s.
                 kv(
