@@ -3,7 +3,8 @@
 //!
 //! `cargo run --release -p hoppy_controller_node --example tune -- [reference|physical]
 //! [--speed V] [--time S] [--params FILE.yaml] [--no-gantry] [--no-velocity]
-//! [--kick T:FX,FY,FZ:DUR] [--last N] [--delay PERIODS]`
+//! [--kick T:FX,FY,FZ:DUR] [--last N] [--delay PERIODS] [--stall T:DUR] [--late SHARE]
+//! [--seed N]`
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -30,6 +31,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--trace" => cfg.trace_every = args.next().ok_or("--trace N")?.parse()?,
             "--no-gantry" => cfg.gantry = false,
             "--no-velocity" => cfg.velocities = false,
+            "--stall" => {
+                let s = args.next().ok_or("--stall T:DUR")?;
+                let (t, d) = s.split_once(':').ok_or("--stall T:DUR")?;
+                cfg.stalls.push((t.parse()?, d.parse()?));
+            }
+            "--late" => cfg.late_share = args.next().ok_or("--late SHARE")?.parse()?,
+            "--seed" => cfg.late_seed = args.next().ok_or("--seed N")?.parse()?,
             "--delay" => cfg.delay_periods = args.next().ok_or("--delay N")?.parse()?,
             "--kick" => {
                 let s = args.next().ok_or("--kick T:FX,FY,FZ:DUR")?;

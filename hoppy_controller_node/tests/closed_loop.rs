@@ -254,3 +254,27 @@ fn the_closed_loop_is_deterministic() {
         assert_eq!(x.peak.to_bits(), y.peak.to_bits());
     }
 }
+
+/// Regression (the CI's browser test, a loaded machine): the command stream stops for 0.2-0.3 s
+/// (the realtime simulator holds the last command for 50 ms, then applies zero volts), the
+/// robot stumbles. It must hop again and be back on speed a few seconds later; before, the
+/// speed regulator wound up on the stumbling hops and the saturated forward push it then
+/// asked for left too little torque for the vertical push: the robot shuffled in place.
+#[test]
+fn recovers_from_a_dropped_command_stream() {
+    for (mode, at, dropout) in [
+        (FidelityMode::Reference, 3.05, 0.2),
+        (FidelityMode::Physical, 3.02, 0.3),
+    ] {
+        let mut cfg = RunConfig::new(mode, 1.0);
+        cfg.duration = 11.0;
+        cfg.stalls = vec![(at, dropout)];
+        let r = simulate(&cfg);
+        assert_tracks(&r, 1.0, 8.0, 0.10, &format!("{mode:?} after the dropout"));
+        // Guard: without the release of the integral (every hop counted) the same dropout
+        // leaves the robot shuffling in place.
+        cfg.params.regulator_min_flight = 0.0;
+        let (mean, _) = simulate(&cfg).mean_speed_after(8.0);
+        assert!(mean < 0.5, "{mode:?}: recovered at {mean:.2} m/s anyway");
+    }
+}

@@ -274,7 +274,19 @@ impl HoppingController {
                 let yaw = input.q_gantry.map(|g| g[0]);
                 let ratio = self.params.stance_speed_ratio;
                 if let Some(v) = self.speed.liftoff(input.t_ns, yaw, foot_forward, ratio) {
-                    self.regulator.update(&self.params, self.v_ref, v);
+                    // Only a hop that flew says something about the gait's speed. After a
+                    // stance with (almost) no flight before it the robot has lost its gait (a
+                    // dropout, a fall): the integral would wind up to the limit, and a large
+                    // forward push takes the saturated motors' torque from the vertical push
+                    // the robot needs to hop again. Release it; the feed-forward remains.
+                    let flew = self
+                        .last_flight
+                        .is_some_and(|f| f >= self.params.regulator_min_flight);
+                    if flew {
+                        self.regulator.update(&self.params, self.v_ref, v);
+                    } else {
+                        self.regulator.reset();
+                    }
                 }
             }
             None => {}

@@ -127,6 +127,10 @@ pub struct HoppingParams {
     /// `min_flight_time` or the switch never opened (the leg rests on the ground after a stance
     /// that did not lift it) (s), [0, 10]. Default 0.1.
     pub rearm_time: f64,
+    /// The speed regulator counts a hop only if the flight before its stance lasted at least
+    /// this long (s), [0, 1]; after a shorter one (or a re-armed stance) it releases its
+    /// integral. Default 0.05.
+    pub regulator_min_flight: f64,
 }
 
 impl Default for HoppingParams {
@@ -168,6 +172,7 @@ impl Default for HoppingParams {
             min_stance_time: 0.05,
             min_flight_time: 0.03,
             rearm_time: 0.1,
+            regulator_min_flight: 0.05,
         }
     }
 }
@@ -257,6 +262,7 @@ param_table! {
     ("min_stance_time", 0.0, 1.0, "sensed liftoff ignored before this (s)", |p| p.min_stance_time),
     ("min_flight_time", 0.0, 1.0, "touchdown ignored before this (s)", |p| p.min_flight_time),
     ("rearm_time", 0.0, 10.0, "persistent contact starts a stance after (s)", |p| p.rearm_time),
+    ("regulator_min_flight", 0.0, 1.0, "speed regulator skips hops with shorter flights (s)", |p| p.regulator_min_flight),
 }
 
 const fn lim(name: &'static str, min: f64, max: f64, description: &'static str) -> Limits {

@@ -34,6 +34,16 @@ pub struct RunConfig {
     /// Control periods between a sample and the period its command is applied in (0: the
     /// same period, as in lockstep; the robot through USB serial and DDS has 1-2).
     pub delay_periods: usize,
+    /// Share of periods (0..1) whose command comes too late and the previous one is applied
+    /// again, as the realtime loop does with a late command (seeded, reproducible).
+    pub late_share: f64,
+    /// Seed of the late-command draw.
+    pub late_seed: u64,
+    /// Stalled command streams `(t, duration)` (s): the previous command is held for
+    /// `hold` s, then zero volts, as the realtime simulator does when its commands stop.
+    pub stalls: Vec<(f64, f64)>,
+    /// How long the simulator holds the last command of a stalled stream (s).
+    pub hold: f64,
 }
 
 impl RunConfig {
@@ -52,6 +62,10 @@ impl RunConfig {
             speed_changes: Vec::new(),
             trace_every: 0,
             delay_periods: 0,
+            late_share: 0.0,
+            late_seed: 1,
+            stalls: Vec::new(),
+            hold: 0.05,
         }
     }
 }
@@ -203,6 +217,8 @@ pub fn simulate(cfg: &RunConfig) -> RunReport {
     let mut changes = changes.into_iter().peekable();
     let (mut imp_f, mut imp_z, mut scale_sum, mut scale_n) = (0.0, 0.0, 0.0, 0u32);
     let dt = cfg.params.period;
+    let mut late_rng = cfg.late_seed.max(1);
+    let mut last_applied = [0.0; 2];
     while stepper.state().t < cfg.duration - 1e-12 {
         let t = stepper.state().t;
         while changes.peek().is_some_and(|c| c.0 <= t) {
@@ -283,7 +299,25 @@ pub fn simulate(cfg: &RunConfig) -> RunReport {
             );
         }
         in_flight.push_back(out.volts);
-        let applied = in_flight.pop_front().unwrap_or(out.volts);
+        let mut applied = in_flight.pop_front().unwrap_or(out.volts);
+        if cfg.late_share > 0.0 {
+            // xorshift64: a late command leaves the previous one applied.
+            late_rng ^= late_rng << 13;
+            late_rng ^= late_rng >> 7;
+            late_rng ^= late_rng << 17;
+            if (late_rng >> 11) as f64 / (1u64 << 53) as f64 <= cfg.late_share {
+                applied = last_applied;
+            }
+        }
+        if let Some(&(t0, _)) = cfg.stalls.iter().find(|(t0, d)| t >= *t0 && t < t0 + d) {
+            applied = if t < t0 + cfg.hold {
+                last_applied
+            } else {
+                [0.0; 2]
+            };
+        } else {
+            last_applied = applied;
+        }
         if let Err(e) = stepper.step(Command::Voltage(applied)) {
             error = Some(e.to_string());
             break;
