@@ -1,0 +1,164 @@
+//! The realtime closed loop (`hoppy run --stepping realtime`) survives its nodes being stopped
+//! and continued (Ctrl-Z then `fg`, SIGSTOP/SIGCONT, a debugger's pause):
+//!
+//! - the controller, stopped five times for 20 ms, still answers every sample afterwards:
+//!   RustDDS's event loop used to end on the EINTR a stop causes, leaving the node deaf for
+//!   good (patched in `third_party/rustdds`);
+//! - the simulator, stopped for 300 ms (longer than its 50 ms command timeout), does not run
+//!   the missed steps in a burst on held and then zero commands: the world pauses (a *slip* in
+//!   its diagnostics) and no step runs without a command.
+//!
+//! DDS traffic stays in a private network namespace (`scripts/netns`).
+
+use std::io::{BufRead, BufReader, Read};
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use hoppy_test_support::{netns_command, KillOnDrop};
+use nix::sys::signal::{kill, Signal};
+use nix::unistd::Pid;
+
+/// The parent of process `pid`, from `/proc/<pid>/stat`.
+fn parent_of(pid: u32) -> Option<u32> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // "pid (comm) state ppid ...": the command may contain spaces; split after the last ')'.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    rest.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// The descendant of `root` whose executable is named `name`.
+fn descendant(root: u32, name: &str) -> Option<u32> {
+    let exe_name = |pid: u32| -> Option<String> {
+        let exe: PathBuf = std::fs::read_link(format!("/proc/{pid}/exe")).ok()?;
+        Some(exe.file_name()?.to_string_lossy().into_owned())
+    };
+    std::fs::read_dir("/proc").ok()?.find_map(|e| {
+        let pid: u32 = e.ok()?.file_name().to_str()?.parse().ok()?;
+        if exe_name(pid)? != name {
+            return None;
+        }
+        let mut p = pid;
+        for _ in 0..16 {
+            p = parent_of(p)?;
+            if p == root {
+                return Some(pid);
+            }
+        }
+        None
+    })
+}
+
+fn wait_for_descendant(root: u32, name: &str) -> u32 {
+    let deadline = Instant::now() + Duration::from_secs(20);
+    loop {
+        if let Some(pid) = descendant(root, name) {
+            return pid;
+        }
+        assert!(Instant::now() < deadline, "{name} did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn stop_for(pid: u32, how_long: Duration) {
+    let pid = Pid::from_raw(pid as i32);
+    kill(pid, Signal::SIGSTOP).expect("SIGSTOP");
+    std::thread::sleep(how_long);
+    kill(pid, Signal::SIGCONT).expect("SIGCONT");
+}
+
+/// `key=value` from the simulator's final log line.
+fn final_counter(log: &str, key: &str) -> u64 {
+    let line = log
+        .lines()
+        .find(|l| l.contains("simulation stopped"))
+        .unwrap_or_else(|| panic!("no final simulator line in:\n{log}"));
+    let v = line
+        .split_whitespace()
+        .find_map(|w| w.strip_prefix(&format!("{key}=")))
+        .unwrap_or_else(|| panic!("no {key} in {line}"));
+    v.parse().unwrap_or_else(|_| panic!("{key}={v}"))
+}
+
+#[test]
+fn stopped_and_continued_nodes_keep_the_loop_running() {
+    let hoppy = Path::new(env!("CARGO_BIN_EXE_hoppy"));
+    let mut child = KillOnDrop(
+        netns_command(hoppy)
+            .args([
+                "run",
+                "--stepping",
+                "realtime",
+                "--duration",
+                "8",
+                "--format",
+                "csv",
+                "--verbose",
+                "--timeout",
+                "60",
+            ])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("hoppy run"),
+    );
+    let root = child.0.id();
+    let stderr = child.0.stderr.take().expect("stderr");
+    let log = std::thread::spawn(move || {
+        let mut s = String::new();
+        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+            s.push_str(&line);
+            s.push('\n');
+        }
+        s
+    });
+    let controller = wait_for_descendant(root, "hoppy_controller_node");
+    let sim = wait_for_descendant(root, "hoppy_sim_node");
+    // Let it hop, then stop and continue each node.
+    std::thread::sleep(Duration::from_millis(2500));
+    for _ in 0..5 {
+        stop_for(controller, Duration::from_millis(20));
+        std::thread::sleep(Duration::from_millis(150));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    stop_for(sim, Duration::from_millis(300));
+
+    let mut csv = String::new();
+    child
+        .0
+        .stdout
+        .take()
+        .expect("stdout")
+        .read_to_string(&mut csv)
+        .expect("reading the hop table");
+    let status = child.0.wait().expect("hoppy run");
+    let log = log.join().expect("log reader");
+    assert!(status.success(), "hoppy run failed:\n{log}");
+
+    // The hop table runs to the end with a real gait (a deaf controller would leave the robot
+    // at zero volts: no hops after the stops).
+    let hops: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .map(|x| x.parse().unwrap_or(f64::NAN))
+                .collect()
+        })
+        .collect();
+    let late: Vec<&Vec<f64>> = hops
+        .iter()
+        .filter(|h| h[1] > 5.5 && h[2].is_finite())
+        .collect();
+    assert!(late.len() >= 8, "hops after the stops:\n{csv}\n{log}");
+    for h in &late {
+        assert!(
+            h[3] > 0.05 && h[7] > 15.0,
+            "a real hop after the stops: {h:?}\n{csv}"
+        );
+    }
+    // The simulator's 300 ms stop was dropped from the schedule, and no step ran without a
+    // command.
+    assert!(final_counter(&log, "slips") >= 1, "{log}");
+    assert_eq!(final_counter(&log, "timeouts"), 0, "{log}");
+}
