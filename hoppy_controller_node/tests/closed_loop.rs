@@ -255,26 +255,60 @@ fn the_closed_loop_is_deterministic() {
     }
 }
 
-/// Regression (the CI's browser test, a loaded machine): the command stream stops for 0.2-0.3 s
+/// The controller's parameters before the two fixes for a lost gait: every hop counted by the
+/// speed regulator, no knee drive on a straight leg.
+fn without_gait_recovery(mut cfg: RunConfig) -> RunConfig {
+    cfg.params.regulator_min_flight = 0.0;
+    cfg.params.unfold_stiffness = 0.0;
+    cfg.params.unfold_damping = 0.0;
+    cfg
+}
+
+/// Regression (the CI's browser test, a loaded machine): the command stream stops for 0.2-1 s
 /// (the realtime simulator holds the last command for 50 ms, then applies zero volts), the
-/// robot stumbles. It must hop again and be back on speed a few seconds later; before, the
+/// robot stumbles. It must hop again and be back on speed a few seconds later. Before, the
 /// speed regulator wound up on the stumbling hops and the saturated forward push it then
-/// asked for left too little torque for the vertical push: the robot shuffled in place.
+/// asked for left too little torque for the vertical push (the robot shuffled in place), or
+/// the robot stood on its straight leg, which the foot PD cannot bend.
 #[test]
 fn recovers_from_a_dropped_command_stream() {
     for (mode, at, dropout) in [
         (FidelityMode::Reference, 3.05, 0.2),
         (FidelityMode::Physical, 3.02, 0.3),
+        (FidelityMode::Physical, 4.0, 1.0),
     ] {
         let mut cfg = RunConfig::new(mode, 1.0);
-        cfg.duration = 11.0;
+        cfg.duration = 12.0;
         cfg.stalls = vec![(at, dropout)];
-        let r = simulate(&cfg);
-        assert_tracks(&r, 1.0, 8.0, 0.10, &format!("{mode:?} after the dropout"));
-        // Guard: without the release of the integral (every hop counted) the same dropout
-        // leaves the robot shuffling in place.
-        cfg.params.regulator_min_flight = 0.0;
-        let (mean, _) = simulate(&cfg).mean_speed_after(8.0);
-        assert!(mean < 0.5, "{mode:?}: recovered at {mean:.2} m/s anyway");
+        let what = format!("{mode:?} after a {dropout} s dropout");
+        assert_tracks(&simulate(&cfg), 1.0, 9.0, 0.10, &what);
+        // Guard: without the fixes the same dropout leaves the robot without its gait.
+        let (mean, _) = simulate(&without_gait_recovery(cfg)).mean_speed_after(9.0);
+        assert!(mean < 0.5, "{what}: recovered at {mean:.2} m/s anyway");
+    }
+}
+
+/// Regression: kicks that used to leave the robot standing on a swept-back leg or shuffling
+/// in place (up pushes, a backward impulse) are recovered.
+#[test]
+fn recovers_from_kicks_that_used_to_stop_it() {
+    let cases = [
+        (FidelityMode::Physical, [0.0, 0.0, 15.0], 0.0497),
+        (FidelityMode::Physical, [0.0, -3.0, 0.0], 0.0),
+        (FidelityMode::Reference, [0.0, 0.0, 20.0], 0.0497),
+        (FidelityMode::Reference, [0.0, 0.0, -30.0], 0.0497),
+    ];
+    for (mode, force, duration) in cases {
+        let mut cfg = RunConfig::new(mode, 1.0);
+        cfg.duration = 10.0;
+        cfg.kicks = vec![Kick {
+            t: 4.0003,
+            duration,
+            force,
+        }];
+        let what = format!("{mode:?} after a kick {force:?} for {duration} s");
+        assert_tracks(&simulate(&cfg), 1.0, 7.5, 0.10, &what);
+        let (mean, _) = simulate(&without_gait_recovery(cfg)).mean_speed_after(7.5);
+        assert!(mean < 0.5, "{what}: recovered at {mean:.2} m/s anyway");
     }
 }

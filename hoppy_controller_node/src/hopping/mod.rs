@@ -326,7 +326,19 @@ impl HoppingController {
                 let (z, y) = self.flight_parts(
                     input.t_ns, &q, &dq, &foot, &foot_vel, &j, speed_now, sink_now,
                 );
-                [z, y, Vector2::zeros()]
+                if extended {
+                    // A straight leg is singular: the foot PD's force runs along the leg and
+                    // gives the knee almost no torque, so a leg left straight (a stance ended
+                    // by extension, a robot standing on its leg after a fall) stays straight.
+                    // Bend the knee towards the stance posture, with the vertical part (the
+                    // first in priority).
+                    let p = &self.params;
+                    let knee =
+                        p.unfold_stiffness * (p.q_stance[1] - q[3]) - p.unfold_damping * dq[3];
+                    [z + Vector2::new(0.0, knee), y, Vector2::zeros()]
+                } else {
+                    [z, y, Vector2::zeros()]
+                }
             }
         };
         let comp = self.params.back_emf_compensation;

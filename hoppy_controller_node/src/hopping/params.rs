@@ -131,6 +131,12 @@ pub struct HoppingParams {
     /// this long (s), [0, 1]; after a shorter one (or a re-armed stance) it releases its
     /// integral. Default 0.05.
     pub regulator_min_flight: f64,
+    /// In flight, while the leg is at `max_leg_length`, the knee is first driven towards
+    /// `q_stance[1]` with this stiffness (N m/rad), [0, 10]: the foot PD cannot bend a straight
+    /// leg. Default 0.5.
+    pub unfold_stiffness: f64,
+    /// Damping of that knee drive (N m s/rad), [0, 10]. Default 0.05.
+    pub unfold_damping: f64,
 }
 
 impl Default for HoppingParams {
@@ -173,6 +179,8 @@ impl Default for HoppingParams {
             min_flight_time: 0.03,
             rearm_time: 0.1,
             regulator_min_flight: 0.05,
+            unfold_stiffness: 0.5,
+            unfold_damping: 0.05,
         }
     }
 }
@@ -263,6 +271,8 @@ param_table! {
     ("min_flight_time", 0.0, 1.0, "touchdown ignored before this (s)", |p| p.min_flight_time),
     ("rearm_time", 0.0, 10.0, "persistent contact starts a stance after (s)", |p| p.rearm_time),
     ("regulator_min_flight", 0.0, 1.0, "speed regulator skips hops with shorter flights (s)", |p| p.regulator_min_flight),
+    ("unfold_stiffness", 0.0, 10.0, "flight knee stiffness towards q_stance on a straight leg (N m/rad)", |p| p.unfold_stiffness),
+    ("unfold_damping", 0.0, 10.0, "damping of that knee drive (N m s/rad)", |p| p.unfold_damping),
 }
 
 const fn lim(name: &'static str, min: f64, max: f64, description: &'static str) -> Limits {

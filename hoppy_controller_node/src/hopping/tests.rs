@@ -457,3 +457,32 @@ fn the_speed_regulator_counts_only_hops_that_flew() {
     let hop3 = feed(436, 537, true).horizontal_peak;
     assert!((hop3 - ff).abs() > (hop2 - ff).abs(), "{hop2} then {hop3}");
 }
+
+#[test]
+fn a_straight_leg_in_flight_is_bent_at_the_knee() {
+    // A straight knee (foot at full reach, beyond max_leg_length): the foot PD's force runs
+    // along the leg and hardly turns the knee; the knee drive bends it towards q_stance[1].
+    let straight = |k: u64| ControllerInput {
+        q_leg: [0.3, 0.0],
+        dq_leg: Some([0.0, 0.0]),
+        ..sample(k, false)
+    };
+    let m = model();
+    assert!(m.foot_in_hip(&Vector4::new(0.0, 0.0, 0.3, 0.0)).norm() >= 0.245);
+    let knee_torque = |p: HoppingParams| {
+        let mut c = controller(p);
+        c.process(&straight(0)).expect("sample");
+        c.process(&straight(1)).expect("sample").torque[1]
+    };
+    let on = knee_torque(HoppingParams::default());
+    let off = knee_torque(HoppingParams {
+        unfold_stiffness: 0.0,
+        unfold_damping: 0.0,
+        ..HoppingParams::default()
+    });
+    let p = HoppingParams::default();
+    // Towards the bent knee (q_stance[1] = -pi/2 < 0): the drive adds k (q_stance - q) < 0,
+    // up to the motor's limit.
+    assert!(on < off - 0.1, "with the drive {on} N m, without {off} N m");
+    assert!((on - off) >= p.unfold_stiffness * p.q_stance[1] - 1e-9);
+}
