@@ -59,8 +59,12 @@ def chromium():
         yield None
         return
     profile = tempfile.mkdtemp(prefix="hoppy_chromium_")
+    # At a lower priority than the 1 kHz loop: on a 2-core CI machine the browser's software
+    # rendering otherwise takes whole scheduler slices from the simulator and the controller.
+    # (The loop's own behaviour under such load is measured and documented, not tested here:
+    # hoppy_view/README.md, hoppy_controller_node/README.md "Losing the gait".)
     proc = subprocess.Popen(
-        [exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        ["nice", "-n", "15", exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
          "--disable-background-networking", "--disable-component-update", "--disable-sync",
          f"--user-data-dir={profile}", "--remote-debugging-port=0", "--window-size=1400,1000",
          "about:blank"],
