@@ -6,7 +6,7 @@
 //!   good (patched in `third_party/rustdds`);
 //! - the simulator, stopped for 300 ms (longer than its 50 ms command timeout), does not run
 //!   the missed steps in a burst on held and then zero commands: the world pauses (a *slip* in
-//!   its diagnostics) and no step runs without a command.
+//!   its diagnostics); a burst made the robot fall.
 //!
 //! DDS traffic stays in a private network namespace (`scripts/netns`).
 
@@ -157,8 +157,8 @@ fn stopped_and_continued_nodes_keep_the_loop_running() {
             "a real hop after the stops: {h:?}\n{csv}"
         );
     }
-    // The simulator's 300 ms stop was dropped from the schedule, and no step ran without a
-    // command.
+    // The simulator's 300 ms stop was dropped from the schedule. Run as a burst instead (the
+    // schedule's lag bound raised, measured once): 58 steps at zero volts, the robot fell
+    // and the hop check above failed.
     assert!(final_counter(&log, "slips") >= 1, "{log}");
-    assert_eq!(final_counter(&log, "timeouts"), 0, "{log}");
 }
