@@ -407,6 +407,28 @@ fn stance_without_gantry_estimates_speed_from_the_foot_under_the_hip() {
     );
 }
 
+/// Three hops from rest (`sample`'s gantry motion): two after 100 ms flights, then one after
+/// a 35 ms flight (longer than `min_flight_time`, shorter than `regulator_min_flight`); the
+/// stances end on their 100 ms timer. The horizontal peaks after hops 2 and 3.
+fn peaks_after_a_short_flight(p: &HoppingParams) -> (f64, f64) {
+    let mut c = controller(p.clone());
+    let mut feed = |from: u64, to: u64, contact: bool| {
+        (from..to)
+            .map(|k| c.process(&sample(k, contact)).expect("sample"))
+            .last()
+            .expect("at least one sample")
+    };
+    feed(0, 100, false);
+    feed(100, 201, true);
+    feed(201, 300, false);
+    let hop2 = feed(300, 401, true);
+    assert_eq!(hop2.hops, 2);
+    feed(401, 436, false);
+    let hop3 = feed(436, 537, true);
+    assert_eq!(hop3.hops, 3);
+    (hop2.horizontal_peak, hop3.horizontal_peak)
+}
+
 #[test]
 fn the_speed_regulator_counts_only_hops_that_flew() {
     // Regression (a lost gait): after a stance with almost no flight before it, the integral
@@ -416,45 +438,16 @@ fn the_speed_regulator_counts_only_hops_that_flew() {
         ..HoppingParams::default()
     };
     let ff = SpeedRegulator::feed_forward(&p, p.speed_command);
-    let mut c = controller(p.clone());
-    let mut feed = |from: u64, to: u64, contact: bool| {
-        (from..to)
-            .map(|k| c.process(&sample(k, contact)).expect("sample"))
-            .last()
-            .expect("at least one sample")
-    };
-    // Two hops with 100 ms flights (the stances end on their 100 ms timer): the second gives
-    // a speed estimate, and it is not the reference, so the integral moves.
-    feed(0, 100, false);
-    feed(100, 201, true);
-    feed(201, 300, false);
-    let hop2 = feed(300, 401, true);
-    assert_eq!(hop2.hops, 2);
-    assert!((hop2.horizontal_peak - ff).abs() > 0.1, "{hop2:?}");
-    // A hop after a 35 ms flight (longer than min_flight_time, shorter than
-    // regulator_min_flight): the integral is released, the feed-forward remains.
-    feed(401, 436, false);
-    let hop3 = feed(436, 537, true);
-    assert_eq!(hop3.hops, 3);
-    assert!((hop3.horizontal_peak - ff).abs() < 1e-12, "{hop3:?}");
-    // The same with regulator_min_flight at 0: that hop counts, the integral moves again.
-    let p0 = HoppingParams {
+    // Hop 2 gives the first speed estimate (not the reference): the integral moves. Hop 3
+    // followed a short flight: released, the feed-forward remains.
+    let (hop2, hop3) = peaks_after_a_short_flight(&p);
+    assert!((hop2 - ff).abs() > 0.1, "{hop2} vs feed-forward {ff}");
+    assert!((hop3 - ff).abs() < 1e-12, "{hop3} vs feed-forward {ff}");
+    // With regulator_min_flight at 0 hop 3 counts: the integral moves further.
+    let (hop2, hop3) = peaks_after_a_short_flight(&HoppingParams {
         regulator_min_flight: 0.0,
         ..p
-    };
-    let mut c = controller(p0);
-    let mut feed = |from: u64, to: u64, contact: bool| {
-        (from..to)
-            .map(|k| c.process(&sample(k, contact)).expect("sample"))
-            .last()
-            .expect("at least one sample")
-    };
-    feed(0, 100, false);
-    feed(100, 201, true);
-    feed(201, 300, false);
-    let hop2 = feed(300, 401, true).horizontal_peak;
-    feed(401, 436, false);
-    let hop3 = feed(436, 537, true).horizontal_peak;
+    });
     assert!((hop3 - ff).abs() > (hop2 - ff).abs(), "{hop2} then {hop3}");
 }
 
