@@ -39,6 +39,51 @@ pub struct Summary {
     pub wall_time_s: f64,
     /// Simulated time over wall time.
     pub real_time_factor: f64,
+    /// How the closed loop over DDS went (`hoppy run`; none for the in-process `hoppy sim`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub closed_loop: Option<LoopHealth>,
+}
+
+/// The simulator's counters of a closed-loop run, from its `/diagnostics`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoopHealth {
+    /// Stepping on the wall clock (else lockstep).
+    pub realtime: bool,
+    /// Steps simulated.
+    pub steps: u64,
+    /// Realtime: steps that ran on the previous command because their own came late.
+    /// Lockstep: steps run at zero volts because no command came within the timeout.
+    pub steps_without_their_command: u64,
+    /// Realtime: steps at zero volts because the last command was older than the command
+    /// timeout.
+    pub steps_at_zero_volts: u64,
+    /// Realtime: how often the simulator fell far behind the wall clock and paused the world
+    /// instead of catching up.
+    pub slips: u64,
+    /// Wall time given up by those slips (s).
+    pub slipped_s: f64,
+}
+
+impl LoopHealth {
+    /// The summary line, in words.
+    pub fn describe(&self) -> String {
+        if self.realtime {
+            format!(
+                "realtime loop: {} steps, {} on the previous command (theirs late), {} at zero \
+                 volts (command timeout), fell behind and paused {}x ({:.3} s)",
+                self.steps,
+                self.steps_without_their_command,
+                self.steps_at_zero_volts,
+                self.slips,
+                self.slipped_s
+            )
+        } else {
+            format!(
+                "lockstep loop: {} steps, {} at zero volts (no command within the timeout)",
+                self.steps, self.steps_without_their_command
+            )
+        }
+    }
 }
 
 fn mean(v: impl Iterator<Item = f64>) -> f64 {
@@ -68,6 +113,7 @@ impl Summary {
             electrical_energy_per_hop_j,
             wall_time_s,
             real_time_factor: sim_time_s / wall_time_s.max(1e-9),
+            closed_loop: None,
         }
     }
 
@@ -170,6 +216,9 @@ pub fn write_hops(
                 "energy per hop      {:8.3} J electrical",
                 s.electrical_energy_per_hop_j
             )?;
+            if let Some(l) = &s.closed_loop {
+                writeln!(out, "{}", l.describe())?;
+            }
         }
     }
     Ok(())
@@ -195,5 +244,47 @@ mod tests {
         write_hops(&mut text, Format::Table, &[], &s).expect("write");
         let text = String::from_utf8(text).expect("utf8");
         assert!(text.contains("mean forward speed     0.300 m/s"), "{text}");
+    }
+
+    #[test]
+    fn a_closed_loop_run_reports_its_loop_in_the_table_and_the_json() {
+        let mut end = SimState::new([0.0; 4], [0.0; 4]);
+        end.t = 2.0;
+        let mut s = Summary::from_run(&[], &end, 1.2, 1.0);
+        let table = |s: &Summary| {
+            let mut text = Vec::new();
+            write_hops(&mut text, Format::Table, &[], s).expect("write");
+            String::from_utf8(text).expect("utf8")
+        };
+        // The in-process `hoppy sim` has no loop to report.
+        assert!(!table(&s).contains("loop:"), "{}", table(&s));
+        s.closed_loop = Some(LoopHealth {
+            realtime: true,
+            steps: 2000,
+            steps_without_their_command: 37,
+            steps_at_zero_volts: 4,
+            slips: 1,
+            slipped_s: 0.3,
+        });
+        let text = table(&s);
+        assert!(
+            text.contains(
+                "realtime loop: 2000 steps, 37 on the previous command (theirs late), 4 at zero \
+                 volts (command timeout), fell behind and paused 1x (0.300 s)"
+            ),
+            "{text}"
+        );
+        let mut json = Vec::new();
+        write_hops(&mut json, Format::Json, &[], &s).expect("write");
+        let v: serde_json::Value = serde_json::from_slice(&json).expect("json");
+        assert_eq!(v["summary"]["closed_loop"]["steps_at_zero_volts"], 4);
+        if let Some(l) = s.closed_loop.as_mut() {
+            l.realtime = false;
+        }
+        assert!(
+            table(&s).contains("lockstep loop: 2000 steps, 37 at zero volts"),
+            "{}",
+            table(&s)
+        );
     }
 }

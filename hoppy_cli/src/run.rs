@@ -14,7 +14,7 @@ use hoppy_ros::msgs::HopSummary;
 use hoppy_ros::{qos, NodeBuilder};
 use hoppy_sim_node::{FidelityMode, HopRecord};
 
-use crate::output::{self, Format, Summary};
+use crate::output::{self, Format, LoopHealth, Summary};
 use crate::record::{writer_options, Recorder};
 use crate::tap_source::TapSource;
 
@@ -208,6 +208,11 @@ struct SimStatus {
     sim_time_s: f64,
     distance_m: f64,
     finished: bool,
+    steps: u64,
+    missed: u64,
+    timeouts: u64,
+    slips: u64,
+    slipped_s: f64,
 }
 
 impl SimStatus {
@@ -220,11 +225,28 @@ impl SimStatus {
                 .find(|v| v.key == k)
                 .map(|v| v.value.as_str())
         };
+        let count = |k: &str| get(k).and_then(|v| v.parse().ok()).unwrap_or(0);
         Some(SimStatus {
             sim_time_s: get("sim_time_s")?.parse().ok()?,
             distance_m: get("distance_m")?.parse().ok()?,
             finished: get("finished") == Some("true"),
+            steps: count("steps"),
+            missed: count("missed_commands"),
+            timeouts: count("command_timeouts"),
+            slips: count("slips"),
+            slipped_s: get("slipped_s").and_then(|v| v.parse().ok()).unwrap_or(0.0),
         })
+    }
+
+    fn loop_health(&self, realtime: bool) -> LoopHealth {
+        LoopHealth {
+            realtime,
+            steps: self.steps,
+            steps_without_their_command: self.missed,
+            steps_at_zero_volts: self.timeouts,
+            slips: self.slips,
+            slipped_s: self.slipped_s,
+        }
     }
 }
 
@@ -499,7 +521,8 @@ pub fn run(args: RunArgs) -> Result<()> {
         _ => (0.0, f64::NAN),
     };
     let n = table.len().max(1) as f64;
-    let summary = Summary::from_table(&table, sim_time, mean_speed, energy / n, wall_s);
+    let mut summary = Summary::from_table(&table, sim_time, mean_speed, energy / n, wall_s);
+    summary.closed_loop = status.map(|s| s.loop_health(stepping == "realtime"));
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     output::write_hops(&mut out, args.format, &table, &summary)?;
