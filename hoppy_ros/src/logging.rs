@@ -3,7 +3,9 @@
 //!
 //! `--log-level LEVEL` sets the default; `--log-level NAME:=LEVEL` sets the level of the
 //! `tracing` target `NAME` (a module path; a node's crate name works when it equals the node
-//! name). DDS internals (`rustdds`, `ros2_client`) log at `warn` and above unless named.
+//! name). DDS internals (`rustdds`, `ros2_client`) log through the `log` crate: their records
+//! reach `tracing` (targets `rustdds`, `ros2_client`) only when one of them is named,
+//! `--log-level rustdds:=warn`.
 //! The `/rosout` records carry the node's name as logger name, wall-clock stamps, file,
 //! module path and line of the event.
 
@@ -77,7 +79,86 @@ pub fn init(args: &RosArgs, node: &str) {
             // Someone else installed a subscriber first; keep theirs.
             tracing::debug!(node, "tracing subscriber already installed");
         }
+        // RustDDS and ros2-client log through `log`. Forwarded only when asked for by name
+        // (`--log-level rustdds:=warn`): even their errors include expected ones here (leaving
+        // the multicast group that LOCALHOST never joined), and their `log` calls then cost
+        // nothing.
+        if let Some(level) = dds_log_level(args) {
+            if log::set_logger(&LOG_BRIDGE).is_ok() {
+                log::set_max_level(level);
+            }
+        }
     });
+}
+
+/// The most verbose level asked for a DDS crate (`rustdds`, `ros2_client`) by
+/// `--log-level NAME:=LEVEL`, if any.
+fn dds_log_level(args: &RosArgs) -> Option<log::LevelFilter> {
+    use crate::args::LogLevel;
+    args.log_levels
+        .iter()
+        .filter(|l| {
+            l.logger
+                .as_deref()
+                .is_some_and(|n| bridge_target(n) != "dds")
+        })
+        .map(|l| match l.level {
+            LogLevel::Debug => log::LevelFilter::Debug,
+            LogLevel::Info => log::LevelFilter::Info,
+            LogLevel::Warn => log::LevelFilter::Warn,
+            LogLevel::Error | LogLevel::Fatal => log::LevelFilter::Error,
+        })
+        .max()
+}
+
+/// Forwards `log` records to `tracing` (at the level set by [`dds_log_level`]), under the
+/// target `rustdds` or `ros2_client` so that the filter directives above apply, with the
+/// record's own target as a field.
+struct LogBridge;
+
+static LOG_BRIDGE: LogBridge = LogBridge;
+
+impl log::Log for LogBridge {
+    fn enabled(&self, metadata: &log::Metadata) -> bool {
+        metadata.level() <= log::max_level()
+    }
+
+    fn log(&self, record: &log::Record) {
+        if !self.enabled(record.metadata()) {
+            return;
+        }
+        let from = record.target();
+        let args = record.args();
+        // tracing's targets are static: one per crate we know, the rest as `dds`.
+        macro_rules! forward {
+            ($target:literal) => {
+                match record.level() {
+                    log::Level::Error => tracing::error!(target: $target, from, "{args}"),
+                    log::Level::Warn => tracing::warn!(target: $target, from, "{args}"),
+                    log::Level::Info => tracing::info!(target: $target, from, "{args}"),
+                    _ => tracing::debug!(target: $target, from, "{args}"),
+                }
+            };
+        }
+        match bridge_target(from) {
+            "ros2_client" => forward!("ros2_client"),
+            "rustdds" => forward!("rustdds"),
+            _ => forward!("dds"),
+        }
+    }
+
+    fn flush(&self) {}
+}
+
+/// The `tracing` target for a `log` record's target.
+fn bridge_target(log_target: &str) -> &'static str {
+    if log_target.starts_with("ros2_client") {
+        "ros2_client"
+    } else if log_target.starts_with("rustdds") {
+        "rustdds"
+    } else {
+        "dds"
+    }
 }
 
 /// Routes log records to `/rosout` through `publisher`, as node `name`.
@@ -165,5 +246,41 @@ impl<S: Subscriber> Layer<S> for RosoutLayer {
             }
         }
         IN_ROSOUT.with(|f| f.set(false));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dds_log_records_are_forwarded_only_when_asked_for() {
+        assert_eq!(bridge_target("rustdds::rtps::dp_event_loop"), "rustdds");
+        assert_eq!(bridge_target("ros2_client::node"), "ros2_client");
+        assert_eq!(bridge_target("mio::poll"), "dds");
+        let level = |argv: &[&str]| {
+            let a = RosArgs::parse(argv.iter().copied()).expect("arguments");
+            dds_log_level(&a)
+        };
+        assert_eq!(level(&["n", "--ros-args", "--log-level", "debug"]), None);
+        assert_eq!(
+            level(&["n", "--ros-args", "--log-level", "hoppy_sim_node:=debug"]),
+            None
+        );
+        assert_eq!(
+            level(&["n", "--ros-args", "--log-level", "rustdds:=warn"]),
+            Some(log::LevelFilter::Warn)
+        );
+        assert_eq!(
+            level(&[
+                "n",
+                "--ros-args",
+                "--log-level",
+                "rustdds:=error",
+                "--log-level",
+                "ros2_client:=info"
+            ]),
+            Some(log::LevelFilter::Info)
+        );
     }
 }
