@@ -146,17 +146,14 @@ fn stopped_and_continued_nodes_keep_the_loop_running() {
                 .collect()
         })
         .collect();
-    let late: Vec<&Vec<f64>> = hops
+    // Real hops: a stance of tens of ms and a normal force well above the weight share (a
+    // foot grazing the ground for a millisecond also makes a row, also in a calm gait).
+    let real = hops
         .iter()
         .filter(|h| h[1] > 5.5 && h[2].is_finite())
-        .collect();
-    assert!(late.len() >= 8, "hops after the stops:\n{csv}\n{log}");
-    for h in &late {
-        assert!(
-            h[3] > 0.05 && h[7] > 15.0,
-            "a real hop after the stops: {h:?}\n{csv}"
-        );
-    }
+        .filter(|h| h[3] > 0.05 && h[7] > 15.0)
+        .count();
+    assert!(real >= 8, "{real} real hops after the stops:\n{csv}\n{log}");
     // The simulator's 300 ms stop was dropped from the schedule. Run as a burst instead (the
     // schedule's lag bound raised, measured once): 58 steps at zero volts, the robot fell
     // and the hop check above failed.
