@@ -27,7 +27,7 @@ use hoppy_sim_node::{
 use nalgebra::{Rotation3, UnitQuaternion};
 
 use crate::controls::SimControls;
-use crate::schedule::{self, Schedule};
+use crate::schedule::{Schedule, MAX_LAG};
 
 const NODE_NAME: &str = "hoppy_sim";
 /// Lockstep, before the first command: how long a sample waits before it is sent again (the
@@ -99,8 +99,6 @@ struct Counters {
     rejected: u64,
     overruns: u64,
     timeouts: u64,
-    /// Realtime: backlogs dropped (see [`Schedule`]).
-    slips: u64,
 }
 
 /// How many published samples are remembered to match their command.
@@ -267,6 +265,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
     );
     let mut controls = SimControls::new(&mut node)?;
     let mut stats = LoopStats::new(model.boom_radius());
+    let mut schedule = Schedule::new(Instant::now(), cfg.period_ns, MAX_LAG);
     let result = step_loop(
         &node,
         &io,
@@ -276,6 +275,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         &tf_tree,
         &mut controls,
         &mut stats,
+        &mut schedule,
     );
     let s = stepper.state();
     let c = &stats.counters;
@@ -295,7 +295,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         late = c.late,
         overruns = c.overruns,
         timeouts = c.timeouts,
-        slips = c.slips,
+        slips = schedule.slips(),
         rejected = c.rejected,
         "simulation stopped ({})",
         match &result {
@@ -627,19 +627,19 @@ fn step_loop(
     tf: &TfTree,
     controls: &mut SimControls,
     stats: &mut LoopStats,
+    schedule: &mut Schedule,
 ) -> Result<()> {
     let vmax = model.motor(hoppy_description::Actuator::Hip).max_voltage;
     let mut check = MotorVoltageCheck::new(&ACTUATED, vmax * 1.0001);
     let mut got_first_command = false;
     let mut last_cmd: Option<(u64, [f64; 2])> = None;
-    let mut schedule = Schedule::new(Instant::now(), cfg.period_ns, schedule::MAX_LAG);
     let mut last_diag = Instant::now();
     let mut last_liftoff: Option<(f64, f64, f64)> = None;
     loop {
         if node.shutdown_requested() {
             // Interrupted (Ctrl-C): the run's final state, so that a supervisor such as
             // `hoppy run --view` can still report the distance and simulated time.
-            publish_diagnostics(io, stats, stepper, &schedule)?;
+            publish_diagnostics(io, stats, stepper, schedule)?;
             std::thread::sleep(INTERRUPT_LINGER);
             return Ok(());
         }
@@ -650,7 +650,7 @@ fn step_loop(
             || cfg.duration_ns.is_some_and(|d| t_ns >= d)
         {
             stats.stopped = Some(Instant::now());
-            publish_diagnostics(io, stats, stepper, &schedule)?;
+            publish_diagnostics(io, stats, stepper, schedule)?;
             // Give the reliable writers a moment to deliver the last hop summary before the
             // participant goes away; a supervisor that has everything interrupts it.
             let linger = Instant::now();
@@ -716,7 +716,6 @@ fn step_loop(
             }
             Stepping::Realtime => {
                 let next_tick = schedule.end_of_step(k, Instant::now());
-                stats.counters.slips = schedule.slips();
                 let mut answered = false;
                 loop {
                     let left = next_tick.saturating_duration_since(Instant::now());
@@ -811,7 +810,7 @@ fn step_loop(
         }
         if last_diag.elapsed() >= Duration::from_secs(1) {
             last_diag = Instant::now();
-            publish_diagnostics(io, stats, stepper, &schedule)?;
+            publish_diagnostics(io, stats, stepper, schedule)?;
         }
     }
 }
@@ -887,7 +886,7 @@ fn publish_diagnostics(
                 kv("overruns", c.overruns.to_string()),
                 // Realtime: how often, and for how long in all, the loop was so far behind
                 // the wall clock that it dropped the backlog (the world paused).
-                kv("slips", c.slips.to_string()),
+                kv("slips", schedule.slips().to_string()),
                 kv(
                     "slipped_s",
                     format!("{:.3}", schedule.slipped().as_secs_f64()),
