@@ -79,11 +79,19 @@ fn run_harness(exe: &Path, input: &str) -> Vec<String> {
         .collect()
 }
 
+/// The two harnesses, compiled once per test process. Test threads run in parallel: when
+/// each compiled its own copy into the same path, one could exec the file while another's
+/// linker was rewriting it (EACCES, seen in CI).
 fn harnesses() -> Vec<PathBuf> {
-    vec![
-        build_harness("u8", None),
-        build_harness("u16", Some("uint16_t")),
-    ]
+    static BUILT: std::sync::OnceLock<Vec<PathBuf>> = std::sync::OnceLock::new();
+    BUILT
+        .get_or_init(|| {
+            vec![
+                build_harness("u8", None),
+                build_harness("u16", Some("uint16_t")),
+            ]
+        })
+        .clone()
 }
 
 /// (fields, wire bytes) per golden line.
