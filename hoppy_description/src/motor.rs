@@ -107,8 +107,15 @@ impl TorquePolygon {
 
     /// `torque` clamped into [`TorquePolygon::torque_interval`] at `speed`.
     pub fn clamp_torque(&self, torque: f64, speed: f64) -> f64 {
+        self.clamp_torque_with_margins(torque, speed).0
+    }
+
+    /// [`Self::clamp_torque`] (same bits) with the clamp's margins `(hi - torque, torque - lo)`:
+    /// continuous in `(torque, speed)`, one of them changes sign exactly where the clamp engages
+    /// or releases, the kinks of the clamped torque that an integrator wants to step onto.
+    pub fn clamp_torque_with_margins(&self, torque: f64, speed: f64) -> (f64, [f64; 2]) {
         let (lo, hi) = self.torque_interval(speed);
-        clamp(torque, lo, hi)
+        (clamp(torque, lo, hi), [hi - torque, torque - lo])
     }
 }
 
@@ -157,12 +164,24 @@ impl Motor {
     /// Winding current, A, for a commanded voltage (clamped to `+-max_voltage`) at joint speed
     /// `joint_speed` (rad/s), clamped to `+-current_limit`.
     pub fn current(&self, volts: f64, joint_speed: f64) -> f64 {
+        self.current_with_margins(volts, joint_speed).0
+    }
+
+    /// [`Self::current`] (same bits) with the margins of its two clamps,
+    /// `(Vmax - V, V + Vmax, Imax - i, i + Imax)` for the commanded voltage `V` and the current
+    /// `i` before its limit: one changes sign exactly where a clamp engages or releases.
+    pub fn current_with_margins(&self, volts: f64, joint_speed: f64) -> (f64, [f64; 4]) {
         let v = clamp(volts, -self.max_voltage, self.max_voltage);
         let back_emf = self.back_emf_constant * self.gear_ratio * joint_speed;
-        clamp(
-            (v - back_emf) / self.winding_resistance,
-            -self.current_limit,
-            self.current_limit,
+        let i = (v - back_emf) / self.winding_resistance;
+        (
+            clamp(i, -self.current_limit, self.current_limit),
+            [
+                self.max_voltage - volts,
+                volts + self.max_voltage,
+                self.current_limit - i,
+                i + self.current_limit,
+            ],
         )
     }
 
@@ -202,6 +221,12 @@ impl Motor {
     pub fn clamp_torque(&self, torque: f64, joint_speed: f64) -> f64 {
         self.polygon.clamp_torque(torque, joint_speed)
     }
+
+    /// [`Self::clamp_torque`] with the clamp's margins (see
+    /// [`TorquePolygon::clamp_torque_with_margins`]).
+    pub fn clamp_torque_with_margins(&self, torque: f64, joint_speed: f64) -> (f64, [f64; 2]) {
+        self.polygon.clamp_torque_with_margins(torque, joint_speed)
+    }
 }
 
 #[cfg(test)]
@@ -228,6 +253,26 @@ mod tests {
         assert_eq!(m.current(12.0, -60.0), m.current_limit);
         assert!(m.current(12.0, -30.0) < m.current_limit);
         assert!(m.current(f64::NAN, 0.0).is_nan());
+    }
+
+    #[test]
+    fn a_margin_is_negative_exactly_when_its_clamp_acts() {
+        let m = hip();
+        for w in [-60.0, -30.0, -5.0, 0.0, 5.0, 30.0, 60.0] {
+            for v in [-20.0, -12.0, -6.0, 0.0, 6.0, 11.9, 12.1, 20.0] {
+                let (i, [v_hi, v_lo, i_hi, i_lo]) = m.current_with_margins(v, w);
+                assert_eq!(i, m.current(v, w));
+                let vc = v.clamp(-m.max_voltage, m.max_voltage);
+                assert_eq!(v_hi < 0.0 || v_lo < 0.0, vc != v, "V {v}");
+                let free = (vc - m.back_emf_constant * m.gear_ratio * w) / m.winding_resistance;
+                assert_eq!(i_hi < 0.0 || i_lo < 0.0, i != free, "V {v}, w {w}");
+            }
+            for tau in [-5.0, -3.0, -1.0, 0.0, 1.0, 3.0, 5.0] {
+                let (clamped, [hi, lo]) = m.clamp_torque_with_margins(tau, w);
+                assert_eq!(clamped, m.clamp_torque(tau, w));
+                assert_eq!(hi < 0.0 || lo < 0.0, clamped != tau, "tau {tau}, w {w}");
+            }
+        }
     }
 
     #[test]

@@ -5,15 +5,16 @@
 //! hint; the state is passed in and out explicitly (rapier's `step` style), so a run can be saved,
 //! restored and replayed bit-exactly.
 
+use std::cell::RefCell;
 use std::sync::Arc;
 
 use hoppy_description::{HoppyModel, StepTerms};
 use nalgebra::{Vector2, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
-use crate::integrator::{first_falling_crossing, DenseStep, Dopri5};
+use crate::integrator::{first_falling_crossing, DenseStep, Dopri5, KinkLog};
 use crate::params::{FidelityMode, SimParams};
-use crate::plant::{Command, Evaluation, Plant};
+use crate::plant::{ClampMargins, Command, Evaluation, Plant};
 use crate::scenario::Scenario;
 use crate::state::{Phase, SimState, StateVector, STATE_LEN};
 use crate::SimError;
@@ -317,7 +318,8 @@ impl Engine {
         let mut just_lifted = false;
         // First-same-as-last: the derivative and event value at the current state, valid until
         // the phase, the state or the external force changes.
-        let mut fsal: Option<(StateVector, f64)> = None;
+        // With the actuators' clamp margins there, for the integrator's kink hints.
+        let mut fsal: Option<(StateVector, f64, ClampMargins)> = None;
         let threshold = self.model.params().contact.liftoff_force;
         let ground = self.model.params().contact.ground_height;
         // Spans shorter than this are rounding (e.g. a breakpoint a few ulps before a period
@@ -345,7 +347,7 @@ impl Engine {
                 }
                 Phase::Stance { armed: false, .. } => ev.grf.map_or(f64::NAN, |f| f[1]),
             };
-            let (dy0, mut g0) = match fsal.take() {
+            let (dy0, mut g0, margins0) = match fsal.take() {
                 Some(v) => v,
                 None => {
                     let memo = self.memo.as_ref();
@@ -358,7 +360,7 @@ impl Engine {
                         Some(Reuse::Evaluation(ev)) => ev,
                         _ => plant.evaluate_with(&terms, &state.y, &phase, &cmd, &ext),
                     };
-                    (ev.dy, event_value(&ev))
+                    (ev.dy, event_value(&ev), ev.actuators.margins())
                 }
             };
             // A command that jumps at a period boundary can put the state past its event
@@ -396,6 +398,7 @@ impl Engine {
             // The normal force of the latest stage evaluations, newest at `stage_next - 1`.
             let mut stage_grf = [f64::NEG_INFINITY; Dopri5::EVALS_PER_ATTEMPT];
             let mut stage_next = 0usize;
+            let kinks = RefCell::new(KinkLog::new(state.t, margins0));
             let mut rhs = |t: f64, y: &StateVector| -> StateVector {
                 let terms = plant.terms(y, &phase);
                 let cmd = law(t, y, &phase, &terms);
@@ -404,6 +407,7 @@ impl Engine {
                     last_terms = Some(terms);
                 }
                 let ev = plant.evaluate_with(&terms, y, &phase, &cmd, &ext);
+                kinks.borrow_mut().record(t, ev.actuators.margins());
                 last_stage = Some((cmd, ext, ev));
                 stage_grf[stage_next % Dopri5::EVALS_PER_ATTEMPT] =
                     ev.grf.map_or(f64::NEG_INFINITY, |f| f[1]);
@@ -413,7 +417,14 @@ impl Engine {
             self.integrator.h_next = state.h_next;
             let step = self
                 .integrator
-                .step(&mut rhs, state.t, &state.y, &dy0, t_stop)
+                .step_with_kinks(
+                    &mut rhs,
+                    &mut || kinks.borrow().first_kink(),
+                    state.t,
+                    &state.y,
+                    &dy0,
+                    t_stop,
+                )
                 .map_err(|e| SimError::Integration {
                     t: state.t,
                     source: e,
@@ -500,7 +511,8 @@ impl Engine {
                 None => {
                     state.t = step.t1;
                     state.y = step.y1;
-                    fsal = Some((step.dy1, g1));
+                    let margins1 = last.map_or([1.0; 8], |l| l.2.actuators.margins());
+                    fsal = Some((step.dy1, g1, margins1));
                     if let (Some(terms), Some((cmd, ext, eval))) = (last_terms, last) {
                         self.memo = Some(Memo {
                             y: step.y1,
@@ -524,7 +536,7 @@ impl Engine {
                                 t_touchdown,
                                 armed: true,
                             };
-                            fsal = lift.map(|f| (step.dy1, f - threshold));
+                            fsal = lift.map(|f| (step.dy1, f - threshold, margins1));
                         }
                     }
                     if self.params.project_constraint {

@@ -45,6 +45,24 @@ pub struct ActuatorOutput {
     pub volts: [f64; 2],
     /// Motor current (A).
     pub current: [f64; 2],
+    /// Margins of the actuator clamps per joint (reference mode: the torque polygon's two,
+    /// then 1; physical mode: voltage then current limit, both sides): the output is smooth
+    /// in the state while none changes sign, so a sign change between two stage evaluations
+    /// locates a kink for the integrator's step-size choice.
+    #[serde(skip)]
+    pub clamp_margins: [[f64; 4]; 2],
+}
+
+/// The clamp margins of both actuators, hip then knee (see
+/// [`ActuatorOutput::clamp_margins`]).
+pub type ClampMargins = [f64; 8];
+
+impl ActuatorOutput {
+    /// [`Self::clamp_margins`] as one array, hip then knee.
+    pub fn margins(&self) -> ClampMargins {
+        let [h, k] = self.clamp_margins;
+        [h[0], h[1], h[2], h[3], k[0], k[1], k[2], k[3]]
+    }
 }
 
 /// One evaluation of the dynamics.
@@ -93,7 +111,8 @@ impl<'a> Plant<'a> {
                         Command::Torque(t) => t[j],
                         Command::Voltage(v) => stall_torque(m, v[j]),
                     };
-                    let tau = m.clamp_torque(raw, w[j]);
+                    let (tau, [upper, lower]) = m.clamp_torque_with_margins(raw, w[j]);
+                    out.clamp_margins[j] = [upper, lower, 1.0, 1.0];
                     out.torque_unsaturated[j] = raw;
                     out.torque[j] = tau;
                     // The electrical side implied by the reference model: the net motor torque
@@ -106,8 +125,9 @@ impl<'a> Plant<'a> {
                         Command::Torque(t) => stall_voltage(m, t[j]),
                         Command::Voltage(v) => v[j],
                     };
+                    let (i, margins) = m.current_with_margins(v, w[j]);
+                    out.clamp_margins[j] = margins;
                     let v = v.clamp(-m.max_voltage, m.max_voltage);
-                    let i = m.current(v, w[j]);
                     out.volts[j] = v;
                     out.current[j] = i;
                     out.torque[j] = torque_per_amp(m) * i;

@@ -223,6 +223,27 @@ impl Dopri5 {
     where
         F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
     {
+        self.step_with_kinks(f, &mut || None, t, y, dy, t_end)
+    }
+
+    /// [`Self::step`] for a right-hand side with kinks (continuous, not smooth: clamps). After a
+    /// rejected attempt, `kink` may give the time of the first kink that the attempt's stages
+    /// saw (see [`super::KinkLog`]); the next attempt then ends there, instead of shrinking by
+    /// the error's 5th root, which at a kink takes many rejections. The error test decides as
+    /// always: a wrong hint costs a step, not accuracy.
+    pub fn step_with_kinks<const N: usize, F, K>(
+        &mut self,
+        f: &mut F,
+        kink: &mut K,
+        t: f64,
+        y: &SVector<f64, N>,
+        dy: &SVector<f64, N>,
+        t_end: f64,
+    ) -> Result<DenseStep<N>, IntegrationError>
+    where
+        F: FnMut(f64, &SVector<f64, N>) -> SVector<f64, N>,
+        K: FnMut() -> Option<f64>,
+    {
         let span = t_end - t;
         if span <= 0.0 {
             return Err(IntegrationError::EmptyInterval { t, t_end });
@@ -278,7 +299,8 @@ impl Dopri5 {
                 let mut fac = if en == 0.0 { 5.0 } else { 0.9 * en.powf(-0.2) };
                 fac = fac.clamp(0.2, if rejected_last { 1.0 } else { 5.0 });
                 // A step cut short to land on t_end says nothing about the natural step size:
-                // keep the planned one for the next call.
+                // keep the planned one for the next call. (One that ended on a kink does: the
+                // planned step was too long on the other side too, in tries.)
                 let h_natural = if last && !rejected_last {
                     (h * fac).max(h_planned)
                 } else {
@@ -304,7 +326,14 @@ impl Dopri5 {
             }
             self.stats.rejected += 1;
             rejected_last = true;
-            h *= (0.9 * en.powf(-0.2)).clamp(0.1, 0.9);
+            let shrunk = h * (0.9 * en.powf(-0.2)).clamp(0.1, 0.9);
+            let t1 = t + h;
+            // A kink right at the start is where this step already begins: not a reason for
+            // a short step.
+            h = match kink() {
+                Some(tk) if tk > t + 1e-2 * h && tk < t1 => tk - t,
+                _ => shrunk,
+            };
         }
     }
 }
@@ -378,6 +407,51 @@ mod tests {
             assert!((yi[0] - t.cos()).abs() < 1e-8, "dense x at {t}");
             assert!((yi[1] + t.sin()).abs() < 1e-8, "dense v at {t}");
         }
+    }
+
+    /// `y' = min(10 t, 5 + (t - 0.5))`: a clamp-like kink at t = 0.5. Integrated to t = 1 with
+    /// and without the kink hints of a [`super::super::KinkLog`].
+    fn across_a_kink(hinted: bool) -> (f64, Stats) {
+        use nalgebra::Vector1;
+        use std::cell::RefCell;
+        let margin = |t: f64| [5.0 + (t - 0.5) - 10.0 * t];
+        let rate = |t: f64| (10.0 * t).min(5.0 + (t - 0.5));
+        let tol = Tolerances {
+            rtol: 1e-10,
+            atol: 1e-12,
+        };
+        let mut dp = Dopri5::new(tol, 1.0);
+        let (mut t, mut y) = (0.0, Vector1::new(0.0));
+        while t < 1.0 {
+            let log = RefCell::new(super::super::KinkLog::new(t, margin(t)));
+            let mut f = |t: f64, _: &Vector1<f64>| {
+                log.borrow_mut().record(t, margin(t));
+                Vector1::new(rate(t))
+            };
+            let mut kink = || hinted.then(|| log.borrow().first_kink()).flatten();
+            let dy = Vector1::new(rate(t));
+            let s = dp
+                .step_with_kinks(&mut f, &mut kink, t, &y, &dy, 1.0)
+                .expect("step");
+            t = s.t1;
+            y = s.y1;
+        }
+        (y[0], dp.stats)
+    }
+
+    #[test]
+    fn kink_hints_save_rejections_and_keep_accuracy() {
+        // 5 t^2 up to 0.5, then 1.25 + 5 (t - 0.5) + (t - 0.5)^2 / 2.
+        let exact = 1.25 + 5.0 * 0.5 + 0.125;
+        let (plain, plain_stats) = across_a_kink(false);
+        let (hinted, hinted_stats) = across_a_kink(true);
+        assert!((plain - exact).abs() < 1e-8, "plain {plain}");
+        assert!((hinted - exact).abs() < 1e-8, "hinted {hinted}");
+        assert!(
+            hinted_stats.rejected * 2 <= plain_stats.rejected && plain_stats.rejected >= 4,
+            "rejections: hinted {hinted_stats:?}, plain {plain_stats:?}"
+        );
+        assert!(hinted_stats.rhs_evals < plain_stats.rhs_evals);
     }
 
     #[test]

@@ -3,9 +3,11 @@
 
 mod dopri5;
 mod events;
+mod kinks;
 
 pub use dopri5::{DenseStep, Dopri5, Stats, Tolerances};
 pub use events::first_falling_crossing;
+pub use kinks::KinkLog;
 
 /// Why an integration could not proceed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
