@@ -256,10 +256,14 @@ impl Dopri5 {
         h = h.min(self.h_max);
         let h_planned = h;
         let mut rejected_last = false;
+        let mut hints = 0;
+        let mut onto_kink = false;
         loop {
             // Land exactly on t_end when close, instead of leaving a sliver.
             let mut last = false;
-            if h >= span * (1.0 - 1e-12) || t + h * 1.01 >= t_end {
+            // (Not for a step onto a kink just before t_end: stretched to t_end it would be
+            // the attempt that just failed.)
+            if h >= span * (1.0 - 1e-12) || (!onto_kink && t + h * 1.01 >= t_end) {
                 h = span;
                 last = true;
             }
@@ -329,10 +333,15 @@ impl Dopri5 {
             let shrunk = h * (0.9 * en.powf(-0.2)).clamp(0.1, 0.9);
             let t1 = t + h;
             // A kink right at the start is where this step already begins: not a reason for
-            // a short step.
-            h = match kink() {
-                Some(tk) if tk > t + 1e-2 * h && tk < t1 => tk - t,
-                _ => shrunk,
+            // a short step. Two tries at most: an error that is not the kink's would otherwise
+            // creep towards it forever (a rejection whose stages keep seeing a sign change
+            // just before their end).
+            (h, onto_kink) = match kink() {
+                Some(tk) if hints < 2 && tk > t + 1e-2 * h && tk < t1 => {
+                    hints += 1;
+                    (tk - t, true)
+                }
+                _ => (shrunk, false),
             };
         }
     }
@@ -452,6 +461,51 @@ mod tests {
             "rejections: hinted {hinted_stats:?}, plain {plain_stats:?}"
         );
         assert!(hinted_stats.rhs_evals < plain_stats.rhs_evals);
+    }
+
+    #[test]
+    fn a_kink_just_before_the_end_is_stepped_onto_not_stretched_over() {
+        // Regression: a hint within 1 % of t_end was stretched to t_end, the attempt that had
+        // just failed, forever (found in the closed loop, a clamp releasing 4.5 us before a
+        // period boundary).
+        use nalgebra::Vector1;
+        use std::cell::{Cell, RefCell};
+        let t_kink = 0.9955e-3;
+        let margin = |t: f64| [t_kink - t];
+        let rate = |t: f64| 1e4 * (t.min(t_kink) + 0.01 * (t - t_kink).max(0.0));
+        let mut dp = Dopri5::new(
+            Tolerances {
+                rtol: 1e-12,
+                atol: 1e-14,
+            },
+            1.0,
+        );
+        dp.h_next = 1e-3;
+        let calls = Cell::new(0u32);
+        let (mut t, mut y) = (0.0, Vector1::new(0.0));
+        while t < 1e-3 {
+            let log = RefCell::new(super::super::KinkLog::new(t, margin(t)));
+            let mut f = |t: f64, _: &Vector1<f64>| {
+                calls.set(calls.get() + 1);
+                assert!(calls.get() < 10_000, "no progress at t = {t}");
+                log.borrow_mut().record(t, margin(t));
+                Vector1::new(rate(t))
+            };
+            let dy = Vector1::new(rate(t));
+            let s = dp
+                .step_with_kinks(&mut f, &mut || log.borrow().first_kink(), t, &y, &dy, 1e-3)
+                .expect("step");
+            t = s.t1;
+            y = s.y1;
+        }
+        assert_eq!(t, 1e-3);
+        let d = 1e-3 - t_kink;
+        let exact = 1e4 * (0.5 * t_kink * t_kink + t_kink * d + 0.005 * d * d);
+        assert!(
+            (y[0] - exact).abs() < 1e-12 * exact.abs().max(1.0),
+            "{} vs {exact}",
+            y[0]
+        );
     }
 
     #[test]
