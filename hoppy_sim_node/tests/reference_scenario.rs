@@ -72,6 +72,15 @@ fn fifteen_hops_complete_with_a_periodic_gait() {
     assert!(speeds.iter().all(|v| v.signum() == speeds[0].signum()));
 }
 
+#[test]
+fn clamp_kinks_are_stepped_onto_not_shrunk_towards() {
+    // About three actuator-clamp kinks per hop. Shrinking the step towards each by the error's
+    // 5th root took 329 rejected steps in this run; stepping onto the kink the stages saw
+    // (`integrator::KinkLog`) takes 120.
+    let r = common::run_reference(SimParams::default(), Scenario::default(), &mut ());
+    assert!(r.stats.rejected < 200, "{:?}", r.stats);
+}
+
 fn energy_balance(mode: FidelityMode) -> (f64, hoppy_sim_node::Energy) {
     let m = common::model();
     let params = SimParams {
