@@ -598,7 +598,10 @@ impl Engine {
     }
 
     /// Applies the event of the current phase at the current state: touchdown, or liftoff if
-    /// the freed toe would not accelerate into the ground. Otherwise the stance goes on with
+    /// the freed toe would accelerate away from the ground (faster than
+    /// `separation_acceleration`, so that a toe landing at rest again and again with an
+    /// ever smaller upward acceleration ends in a stance, not in chattering). Otherwise the
+    /// stance goes on with
     /// liftoff disarmed: the two-constraint contact sticks tangentially, so its normal force can
     /// fall below the threshold (even below zero) while a free toe would still fall; staying in
     /// contact is then the consistent choice, and it avoids touchdown/liftoff chattering.
@@ -632,8 +635,11 @@ impl Engine {
                 let cmd = law(state.t, &state.y, &state.phase, &terms);
                 let ext = Vector3::from(self.scenario.kick_force(state.t));
                 let as_original = crossing && self.params.mode == FidelityMode::Reference;
-                if as_original || self.plant().free_toe_acceleration_z(&state.y, &cmd, &ext) >= 0.0
-                {
+                let free_toe_rises = || {
+                    self.plant().free_toe_acceleration_z(&state.y, &cmd, &ext)
+                        > self.params.separation_acceleration
+                };
+                if as_original || free_toe_rises() {
                     self.count_event(state.t, events_here, last_event_t)?;
                     self.liftoff(state, observer);
                     Ok(true)

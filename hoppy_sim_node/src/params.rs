@@ -92,6 +92,12 @@ pub struct SimParams {
     /// Largest number of hybrid events (touchdown, liftoff) accepted at one instant before the
     /// engine reports chattering. Default 8.
     pub max_events_per_instant: usize,
+    /// Upward acceleration of the freed toe (m/s^2) above which a stance whose contact force
+    /// would pull lifts off; at or below it the stance goes on. Default 0.01 (0.1 % of g).
+    /// At zero, a toe that lands at rest with a pulling contact force and an upward
+    /// acceleration that shrinks with each bounce touches down and lifts off ever faster
+    /// (a Zeno sequence) until the engine reports chattering; found in a realtime run.
+    pub separation_acceleration: f64,
 }
 
 impl Default for SimParams {
@@ -105,6 +111,7 @@ impl Default for SimParams {
             project_constraint: true,
             friction: Friction::default(),
             max_events_per_instant: 8,
+            separation_acceleration: 0.01,
         }
     }
 }
@@ -141,6 +148,15 @@ impl SimParams {
                     reason: format!("must be finite and non-negative, got {v:?}"),
                 });
             }
+        }
+        if !(self.separation_acceleration.is_finite() && self.separation_acceleration >= 0.0) {
+            return Err(SimError::BadParameter {
+                name: "separation_acceleration",
+                reason: format!(
+                    "must be finite and non-negative, got {}",
+                    self.separation_acceleration
+                ),
+            });
         }
         if self.max_events_per_instant == 0 {
             return Err(SimError::BadParameter {

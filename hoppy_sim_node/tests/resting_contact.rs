@@ -66,13 +66,10 @@ impl hoppy_sim_node::Observer for Events {
     }
 }
 
-#[test]
-fn a_liftoff_with_a_vanishing_normal_force_does_not_chatter() {
-    // Regression: from this state the normal force reaches zero at the period start and the
-    // toe lifts off while still ~5e-15 m below the ground (the foothold's rounding); that
-    // read as an immediate touchdown, and the run stopped with 9 events at one instant.
+/// 20 periods from `CHATTER_STATE` under its logged command.
+fn from_the_chatter_state(params: SimParams) -> (Events, SimState) {
     let model = common::model();
-    let mut engine = Engine::new(model, SimParams::default(), Scenario::default()).expect("engine");
+    let mut engine = Engine::new(model, params, Scenario::default()).expect("engine");
     let mut state: SimState = serde_json::from_str(CHATTER_STATE).expect("state");
     let cmd = Command::Voltage([0.9019475175455727, 0.3795098936690176]);
     let mut events = Events {
@@ -84,6 +81,21 @@ fn a_liftoff_with_a_vanishing_normal_force_does_not_chatter() {
             panic!("period {period}: {e}");
         }
     }
+    (events, state)
+}
+
+#[test]
+fn a_liftoff_with_a_vanishing_normal_force_does_not_chatter() {
+    // Regression: from this state the normal force reaches zero at the period start and the
+    // toe lifts off while still ~5e-15 m below the ground (the foothold's rounding); that
+    // read as an immediate touchdown, and the run stopped with 9 events at one instant.
+    // The freed toe rises at only 4e-4 m/s^2 there: with the default separation threshold
+    // (0.01 m/s^2) the stance goes on; without it, it lifts off, as when this was found.
+    let params = SimParams {
+        separation_acceleration: 0.0,
+        ..SimParams::default()
+    };
+    let (events, state) = from_the_chatter_state(params);
     assert!(
         events.liftoffs >= 1,
         "the stance did not end: {:?}",
@@ -95,4 +107,11 @@ fn a_liftoff_with_a_vanishing_normal_force_does_not_chatter() {
         "a flight of {} s: the contact chatters",
         events.shortest_flight
     );
+}
+
+#[test]
+fn a_toe_that_barely_rises_stays_on_the_ground() {
+    let (events, state) = from_the_chatter_state(SimParams::default());
+    assert_eq!((events.touchdowns, events.liftoffs), (0, 0));
+    assert!(state.phase.in_contact(), "{:?}", state.phase);
 }
