@@ -60,11 +60,12 @@ fn wait_for_descendant(root: u32, name: &str) -> u32 {
     }
 }
 
-fn stop_for(pid: u32, how_long: Duration) {
+/// Stops `pid` for `how_long`; an error if it is gone (the run ended early: its log says why).
+fn stop_for(pid: u32, how_long: Duration) -> Result<(), String> {
     let pid = Pid::from_raw(pid as i32);
-    kill(pid, Signal::SIGSTOP).expect("SIGSTOP");
+    kill(pid, Signal::SIGSTOP).map_err(|e| format!("SIGSTOP {pid}: {e}"))?;
     std::thread::sleep(how_long);
-    kill(pid, Signal::SIGCONT).expect("SIGCONT");
+    kill(pid, Signal::SIGCONT).map_err(|e| format!("SIGCONT {pid}: {e}"))
 }
 
 /// `key=value` from the simulator's final log line.
@@ -116,12 +117,14 @@ fn stopped_and_continued_nodes_keep_the_loop_running() {
     let sim = wait_for_descendant(root, "hoppy_sim_node");
     // Let it hop, then stop and continue each node.
     std::thread::sleep(Duration::from_millis(2500));
-    for _ in 0..5 {
-        stop_for(controller, Duration::from_millis(20));
-        std::thread::sleep(Duration::from_millis(150));
-    }
-    std::thread::sleep(Duration::from_millis(500));
-    stop_for(sim, Duration::from_millis(300));
+    let stops = (|| {
+        for _ in 0..5 {
+            stop_for(controller, Duration::from_millis(20))?;
+            std::thread::sleep(Duration::from_millis(150));
+        }
+        std::thread::sleep(Duration::from_millis(500));
+        stop_for(sim, Duration::from_millis(300))
+    })();
 
     let mut csv = String::new();
     child
@@ -134,6 +137,9 @@ fn stopped_and_continued_nodes_keep_the_loop_running() {
     let status = child.0.wait().expect("hoppy run");
     let log = log.join().expect("log reader");
     assert!(status.success(), "hoppy run failed:\n{log}");
+    if let Err(e) = stops {
+        panic!("{e}: a node had exited:\n{log}");
+    }
 
     // The hop table runs to the end with a real gait (a deaf controller would leave the robot
     // at zero volts: no hops after the stops).
