@@ -599,12 +599,12 @@ impl Engine {
 
     /// Applies the event of the current phase at the current state: touchdown, or liftoff if
     /// the freed toe would accelerate away from the ground (faster than
-    /// `separation_acceleration`, so that a toe landing at rest again and again with an
-    /// ever smaller upward acceleration ends in a stance, not in chattering). Otherwise the
-    /// stance goes on with
-    /// liftoff disarmed: the two-constraint contact sticks tangentially, so its normal force can
-    /// fall below the threshold (even below zero) while a free toe would still fall; staying in
-    /// contact is then the consistent choice, and it avoids touchdown/liftoff chattering.
+    /// `separation_acceleration`, so that a toe landing at rest again and again with an ever
+    /// smaller upward acceleration ends in a stance, not in chattering). Otherwise the stance
+    /// goes on with liftoff disarmed: the two-constraint contact sticks tangentially, so its
+    /// normal force can fall below the threshold (even below zero) while a free toe would
+    /// still fall; staying in contact is then the consistent choice, and it avoids
+    /// touchdown/liftoff chattering.
     ///
     /// Reference mode keeps the original's rule for a liftoff found as a crossing inside a step
     /// (`crossing`): it lifts off whatever the toe would do, as the original does.

@@ -303,8 +303,8 @@ impl Dopri5 {
                 let mut fac = if en == 0.0 { 5.0 } else { 0.9 * en.powf(-0.2) };
                 fac = fac.clamp(0.2, if rejected_last { 1.0 } else { 5.0 });
                 // A step cut short to land on t_end says nothing about the natural step size:
-                // keep the planned one for the next call. (One that ended on a kink does: the
-                // planned step was too long on the other side too, in tries.)
+                // keep the planned one for the next call. (Not after a step that ended on a
+                // kink: keeping the planned step there cost more rejections, measured.)
                 let h_natural = if last && !rejected_last {
                     (h * fac).max(h_planned)
                 } else {
