@@ -293,6 +293,8 @@ impl Dopri5 {
                 self.stats.rejected += 1;
                 h *= 0.1;
                 rejected_last = true;
+                // A tenth of a step onto a kink no longer ends on it.
+                onto_kink = false;
                 if h < self.h_min {
                     return Err(IntegrationError::NonFinite { t });
                 }
