@@ -147,9 +147,9 @@ fn open_tap(
     // Readers: reliable where our writers are reliable (nothing lost on loopback), best effort
     // for /clock, transient local for the latched description.
     match topic {
-        "/joint_states" => tap::<JointState>(node, bag, topic, qos::SENSOR_STREAM, from_tap),
-        "/contact" => tap::<Contact>(node, bag, topic, qos::SENSOR_STREAM, from_tap),
-        "/motor_voltage" => tap::<MotorVoltage>(node, bag, topic, qos::SENSOR_STREAM, from_tap),
+        "/joint_states" => tap::<JointState>(node, bag, topic, qos::RECORDER_STREAM, from_tap),
+        "/contact" => tap::<Contact>(node, bag, topic, qos::RECORDER_STREAM, from_tap),
+        "/motor_voltage" => tap::<MotorVoltage>(node, bag, topic, qos::RECORDER_STREAM, from_tap),
         "/clock" => tap::<Clock>(node, bag, topic, qos::CLOCK, from_tap),
         "/robot_description" => tap::<std_msgs::String>(node, bag, topic, qos::LATCHED, from_tap),
         "/tf" => tap::<TFMessage>(node, bag, topic, qos::TF, from_tap),

@@ -5,6 +5,7 @@
 //! | [`SENSOR_DATA`] | best effort | volatile | keep last 5 | `SensorDataQoS` |
 //! | [`DEFAULT`] | reliable | volatile | keep last 10 | `QoS(10)` / `SystemDefaultsQoS` |
 //! | [`SENSOR_STREAM`] | reliable | volatile | keep last 5 | writer for sensor topics: matches best-effort *and* reliable readers |
+//! | [`RECORDER_STREAM`] | reliable | volatile | keep last 1000 | a recorder's reader of the sensor topics |
 //! | [`LATCHED`] | reliable | transient local | keep last 1 | `QoS(1).transient_local()` (`/robot_description`, `/tf_static`) |
 //! | [`CLOCK`] | best effort | volatile | keep last 1 | `ClockQoS` |
 //! | [`TF`] | reliable | volatile | keep last 100 | `tf2_ros::DynamicBroadcasterQoS` |
@@ -47,6 +48,12 @@ pub const DEFAULT: QosProfile = profile(true, false, 10);
 /// Writer profile for sensor topics (`/joint_states`, `/contact`, `/motor_voltage`):
 /// reliable, so that reliable *and* best-effort readers match; keep last 5.
 pub const SENSOR_STREAM: QosProfile = profile(true, false, 5);
+/// Reader profile of a recorder of the 1 kHz sensor topics: reliable, volatile, keep last
+/// 1000. A reader keeps only its depth between takes, and a lockstep loop publishes at several
+/// kHz: with 5, a recorder thread held up for a few milliseconds (a chunk commit, the
+/// scheduler) lost samples. Depth is not part of QoS matching, so it matches what
+/// [`SENSOR_STREAM`] matches.
+pub const RECORDER_STREAM: QosProfile = profile(true, false, 1000);
 /// Latched: reliable, transient local, keep last 1 (`/robot_description`).
 pub const LATCHED: QosProfile = profile(true, true, 1);
 /// rclcpp `ClockQoS`: best effort, volatile, keep last 1.
