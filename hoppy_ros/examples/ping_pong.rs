@@ -426,6 +426,10 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
         let _p = spawn_ready({
             let mut c = Command::new(&me);
             c.arg("pong");
+            if a.best_effort {
+                // Both ends must agree: a reliable reader never matches a best-effort writer.
+                c.arg("--best-effort");
+            }
             c
         })?;
         dds_ping(a)?
@@ -437,6 +441,9 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
         let _p = spawn_ready({
             let mut c = Command::new(py);
             c.arg(script);
+            if a.best_effort {
+                c.arg("--best-effort");
+            }
             c
         })?;
         let s = dds_ping(a)?;

@@ -191,3 +191,92 @@ fn bad_startup_parameters_fail_the_declaration() {
         "{err}"
     );
 }
+
+/// Takes every sample now available, appending the sequence numbers (position[0]).
+fn drain(sub: &hoppy_ros::Subscription<JointState>, into: &mut Vec<u32>) {
+    while let Some(m) = sub.take().unwrap() {
+        into.push(m.position[0] as u32);
+    }
+}
+
+/// A writer sends fresh samples from the publishing thread when every matched reader has
+/// one unicast route (our RustDDS patch, `third_party/README.md`), and through the event
+/// loop otherwise. While readers join and leave mid-stream, every reader must still get
+/// its samples once each and in order: a route not refreshed on a join starves the new
+/// reader, and a sample sent by both paths or out of order shows in the best-effort one.
+#[test]
+fn readers_joining_and_leaving_mid_stream_get_every_sample_in_order() {
+    let mut a = node("burst_writer", &[], 17, DiscoveryRange::Localhost);
+    let p = a
+        .publisher::<JointState>("/burst", qos::SENSOR_STREAM)
+        .unwrap();
+    let mut b = node("burst_reliable", &[], 17, DiscoveryRange::Localhost);
+    let sb = b
+        .subscription::<JointState>("/burst", qos::RECORDER_STREAM)
+        .unwrap();
+    assert!(delivered(&p, &sb, Duration::from_secs(15)));
+    std::thread::sleep(Duration::from_millis(100));
+    drain(&sb, &mut Vec::new());
+
+    let (first, last) = (1000_u32, 1600_u32);
+    let (mut got_b, mut got_c, mut got_d) = (Vec::new(), Vec::new(), Vec::new());
+    let mut c: Option<(hoppy_ros::Node, hoppy_ros::Subscription<JointState>)> = None;
+    let mut d: Option<(hoppy_ros::Node, hoppy_ros::Subscription<JointState>)> = None;
+    for seq in first..=last {
+        p.publish(js(seq)).unwrap();
+        std::thread::sleep(Duration::from_micros(500));
+        drain(&sb, &mut got_b);
+        if seq == 1100 {
+            let mut n = node("burst_best_effort", &[], 17, DiscoveryRange::Localhost);
+            let s = n
+                .subscription::<JointState>("/burst", qos::SENSOR_DATA)
+                .unwrap();
+            d = Some((n, s));
+        }
+        if seq == 1150 {
+            let mut n = node("burst_late", &[], 17, DiscoveryRange::Localhost);
+            let s = n
+                .subscription::<JointState>("/burst", qos::RECORDER_STREAM)
+                .unwrap();
+            c = Some((n, s));
+        }
+        if seq == 1450 {
+            c = None; // the late reader leaves; the writer goes on
+        }
+        if let Some((_, s)) = &c {
+            drain(s, &mut got_c);
+        }
+        if let Some((_, s)) = &d {
+            drain(s, &mut got_d);
+        }
+    }
+    let end = Instant::now() + Duration::from_secs(10);
+    while got_b.last() != Some(&last) && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(10));
+        drain(&sb, &mut got_b);
+    }
+    if let Some((_, s)) = &d {
+        std::thread::sleep(Duration::from_millis(100));
+        drain(s, &mut got_d);
+    }
+    let want: Vec<u32> = (first..=last).collect();
+    assert_eq!(got_b, want, "the reliable reader present throughout");
+    assert!(
+        got_c.len() >= 100,
+        "the late reliable reader got {} samples",
+        got_c.len()
+    );
+    assert!(
+        got_c.windows(2).all(|w| w[1] == w[0] + 1),
+        "the late reliable reader's samples are not consecutive: {got_c:?}"
+    );
+    assert!(
+        got_d.len() >= 100,
+        "the best-effort reader got {} samples",
+        got_d.len()
+    );
+    assert!(
+        got_d.windows(2).all(|w| w[1] > w[0]),
+        "the best-effort reader's samples are not strictly increasing: {got_d:?}"
+    );
+}

@@ -20,9 +20,10 @@ from cyclonedds.topic import Topic  # noqa: E402
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=120.0)
+    ap.add_argument("--best-effort", action="store_true", help="both topics best-effort")
     args = ap.parse_args()
     dp = rp.participant(0)
-    q = rp.qos(reliable=True, depth=5)
+    q = rp.qos(reliable=not args.best_effort, depth=5)
     w = rp.writer(dp, "rt/pong", rp.JointState, q)
 
     def on_data(reader):

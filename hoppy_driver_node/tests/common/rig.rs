@@ -87,16 +87,32 @@ impl Rig {
 
     /// Streaming, calibrated, enabled.
     pub fn ready(&mut self) {
-        assert!(
-            self.run_until(3000, |l| l.core().link() == LinkState::Streaming),
-            "no handshake: {:?}",
-            self.link.core().diagnostics(self.clock.now_ns())
-        );
-        self.run_ms(20, |_, _| {});
-        let now = self.clock.now_ns();
-        self.link.core_mut().calibrate(now).unwrap();
-        self.link.core_mut().set_enable(now, true).unwrap();
-        self.link.flush(&self.clock);
+        // A stall of the host longer than `sensor_timeout_ms` (20 ms) between the handshake
+        // and the calibration drops the link, as it must; seen once on a loaded 2-core VM.
+        // The setup then waits for the stream again rather than failing the fault test.
+        for attempt in 1..=3 {
+            assert!(
+                self.run_until(3000, |l| l.core().link() == LinkState::Streaming),
+                "no handshake: {:?}",
+                self.link.core().diagnostics(self.clock.now_ns())
+            );
+            self.run_ms(20, |_, _| {});
+            let now = self.clock.now_ns();
+            let core = self.link.core_mut();
+            match core.calibrate(now).and_then(|_| core.set_enable(now, true)) {
+                Ok(()) => {
+                    self.link.flush(&self.clock);
+                    return;
+                }
+                Err(e) if attempt < 3 && self.link.core().link() != LinkState::Streaming => {
+                    eprintln!("rig setup: the link dropped before enabling ({e}); again");
+                }
+                Err(e) => panic!(
+                    "rig setup: {e}: {:?}",
+                    self.link.core().diagnostics(self.clock.now_ns())
+                ),
+            }
+        }
     }
 
     pub fn now(&self) -> u64 {
