@@ -68,6 +68,8 @@ impl Sandbox {
             .env_remove(IN_NETNS_VAR)
             .env_remove("HOPPY_VIEW_SOCKET")
             .env_remove("HOPPY_VIEW_PUBLIC_ADDR")
+            // The wrapper runs `$CARGO_TARGET_DIR/release/hoppy` when it is set.
+            .env_remove("CARGO_TARGET_DIR")
             .env("HOPPY_SKIP_BUILD", "1")
             .env("XDG_RUNTIME_DIR", &self.runtime)
             .stdin(Stdio::null())
