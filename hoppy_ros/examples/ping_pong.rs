@@ -185,7 +185,11 @@ fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
     let mut publish_call = Vec::new();
     let mut lost = 0;
     let mut next = Instant::now();
+    let mut cpu_before = Vec::new();
     for seq in 0..(a.warmup + a.count) as u64 {
+        if seq as usize == a.warmup {
+            cpu_before = thread_cpu_ticks();
+        }
         let t0 = Instant::now();
         let w0 = wall_ns_mod();
         let msg = joint_state(seq);
@@ -217,6 +221,7 @@ fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
         }
         pace(&mut next, period);
     }
+    print_thread_cpu(&cpu_before, &thread_cpu_ticks(), a.count);
     if !out_leg.is_empty() {
         for (name, v) in [
             ("publish_call", publish_call),
@@ -228,6 +233,56 @@ fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
         }
     }
     Ok(Stats::from(rtts, lost))
+}
+
+/// CPU time (user + system, clock ticks) of each thread of this process, by thread id:
+/// where the CPU of a round trip goes (the application thread or RustDDS's event loop).
+fn thread_cpu_ticks() -> Vec<(u64, String, u64)> {
+    let mut out = Vec::new();
+    let Ok(dir) = std::fs::read_dir("/proc/self/task") else {
+        return out;
+    };
+    for entry in dir.flatten() {
+        let path = entry.path();
+        let (Ok(comm), Ok(stat)) = (
+            std::fs::read_to_string(path.join("comm")),
+            std::fs::read_to_string(path.join("stat")),
+        ) else {
+            continue;
+        };
+        // After the parenthesised name: the state (field 3) first, utime and stime are
+        // fields 14 and 15.
+        let Some((_, rest)) = stat.rsplit_once(')') else {
+            continue;
+        };
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        let tick = |i: usize| f.get(i).and_then(|v| v.parse::<u64>().ok()).unwrap_or(0);
+        let tid = entry.file_name().to_string_lossy().parse().unwrap_or(0);
+        out.push((tid, comm.trim().to_string(), tick(11) + tick(12)));
+    }
+    out
+}
+
+/// Prints each thread's CPU per round trip between two snapshots (threads that used any).
+fn print_thread_cpu(before: &[(u64, String, u64)], after: &[(u64, String, u64)], n: usize) {
+    // SAFETY: sysconf takes no pointers.
+    let hz = unsafe { libc::sysconf(libc::_SC_CLK_TCK) };
+    if hz <= 0 || n == 0 {
+        return;
+    }
+    for (tid, name, t1) in after {
+        let t0 = before
+            .iter()
+            .find(|(b, _, _)| b == tid)
+            .map_or(0, |(_, _, t)| *t);
+        if *t1 > t0 {
+            let us = (t1 - t0) as f64 * 1e6 / hz as f64 / n as f64;
+            println!(
+                "CPU thread={} us_per_round_trip={us:.1}",
+                name.replace(' ', "_")
+            );
+        }
+    }
 }
 
 fn dds_pong(duration: f64, best_effort: bool) -> anyhow::Result<()> {
