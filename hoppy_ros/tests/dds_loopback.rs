@@ -192,6 +192,16 @@ fn bad_startup_parameters_fail_the_declaration() {
     );
 }
 
+/// A node of domain 17 with one `/burst` subscription.
+fn burst_reader(
+    name: &str,
+    profile: hoppy_ros::QosProfile,
+) -> (hoppy_ros::Node, hoppy_ros::Subscription<JointState>) {
+    let mut n = node(name, &[], 17, DiscoveryRange::Localhost);
+    let s = n.subscription::<JointState>("/burst", profile).unwrap();
+    (n, s)
+}
+
 /// Takes every sample now available, appending the sequence numbers (position[0]).
 fn drain(sub: &hoppy_ros::Subscription<JointState>, into: &mut Vec<u32>) {
     while let Some(m) = sub.take().unwrap() {
@@ -210,10 +220,7 @@ fn readers_joining_and_leaving_mid_stream_get_every_sample_in_order() {
     let p = a
         .publisher::<JointState>("/burst", qos::SENSOR_STREAM)
         .unwrap();
-    let mut b = node("burst_reliable", &[], 17, DiscoveryRange::Localhost);
-    let sb = b
-        .subscription::<JointState>("/burst", qos::RECORDER_STREAM)
-        .unwrap();
+    let (_b, sb) = burst_reader("burst_reliable", qos::RECORDER_STREAM);
     assert!(delivered(&p, &sb, Duration::from_secs(15)));
     std::thread::sleep(Duration::from_millis(100));
     drain(&sb, &mut Vec::new());
@@ -227,18 +234,10 @@ fn readers_joining_and_leaving_mid_stream_get_every_sample_in_order() {
         std::thread::sleep(Duration::from_micros(500));
         drain(&sb, &mut got_b);
         if seq == 1100 {
-            let mut n = node("burst_best_effort", &[], 17, DiscoveryRange::Localhost);
-            let s = n
-                .subscription::<JointState>("/burst", qos::SENSOR_DATA)
-                .unwrap();
-            d = Some((n, s));
+            d = Some(burst_reader("burst_best_effort", qos::SENSOR_DATA));
         }
         if seq == 1150 {
-            let mut n = node("burst_late", &[], 17, DiscoveryRange::Localhost);
-            let s = n
-                .subscription::<JointState>("/burst", qos::RECORDER_STREAM)
-                .unwrap();
-            c = Some((n, s));
+            c = Some(burst_reader("burst_late", qos::RECORDER_STREAM));
         }
         if seq == 1450 {
             c = None; // the late reader leaves; the writer goes on
