@@ -29,6 +29,11 @@ pub struct Summary {
     /// positive forward as the controller's speed command (m/s). The hop table's speeds are
     /// `dq1 * R` as in the original simulator, negative forward.
     pub mean_speed_mps: f64,
+    /// Steady forward speed: the boom arc from the liftoff of the middle completed hop to the
+    /// last liftoff, over that time (m/s), positive forward; NaN (`null`) with fewer than four
+    /// completed hops. It leaves out the start from rest, so it is the number to compare with
+    /// the speed command.
+    pub steady_speed_mps: f64,
     /// Mean stance duration over completed hops (s).
     pub mean_stance_s: f64,
     /// Mean apex hip height over hops 2.. (the first is the drop from the start) (m).
@@ -86,6 +91,17 @@ impl LoopHealth {
     }
 }
 
+/// Steady forward speed over the second half of a run's hops, from `(t, forward distance)` (s,
+/// m) at each completed hop's liftoff, in order: NaN with fewer than four.
+pub fn steady_speed(liftoffs: &[(f64, f64)]) -> f64 {
+    if liftoffs.len() < 4 {
+        return f64::NAN;
+    }
+    let (t0, d0) = liftoffs[(liftoffs.len() - 1) / 2];
+    let (t1, d1) = liftoffs[liftoffs.len() - 1];
+    (d1 - d0) / (t1 - t0)
+}
+
 fn mean(v: impl Iterator<Item = f64>) -> f64 {
     let (s, c) = v.fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
     if c == 0 {
@@ -108,6 +124,7 @@ impl Summary {
             hops_completed: hops.iter().filter(|h| h.liftoff_s.is_some()).count(),
             sim_time_s,
             mean_speed_mps,
+            steady_speed_mps: f64::NAN,
             mean_stance_s: mean(hops.iter().filter_map(|h| h.stance_s)),
             mean_apex_hip_height_m: mean(hops.iter().skip(1).map(|h| h.apex_hip_height_m)),
             electrical_energy_per_hop_j,
@@ -205,6 +222,11 @@ pub fn write_hops(
                 s.hops_completed, s.sim_time_s, s.wall_time_s, s.real_time_factor
             )?;
             writeln!(out, "mean forward speed  {:8.3} m/s", s.mean_speed_mps)?;
+            writeln!(
+                out,
+                "steady forward speed{:8.3} m/s (second half of the hops)",
+                s.steady_speed_mps
+            )?;
             writeln!(out, "mean stance time    {:8.3} s", s.mean_stance_s)?;
             writeln!(
                 out,
@@ -244,6 +266,29 @@ mod tests {
         write_hops(&mut text, Format::Table, &[], &s).expect("write");
         let text = String::from_utf8(text).expect("utf8");
         assert!(text.contains("mean forward speed     0.300 m/s"), "{text}");
+    }
+
+    #[test]
+    fn the_steady_speed_leaves_out_the_first_half_of_the_hops() {
+        // Slow start, then 1.4 m/s from the third liftoff on: the steady speed sees only that.
+        let lo = [
+            (0.3, 0.05),
+            (0.5, 0.15),
+            (0.7, 0.4),
+            (0.9, 0.68),
+            (1.1, 0.96),
+        ];
+        assert!(
+            (steady_speed(&lo) - 1.4).abs() < 1e-12,
+            "{}",
+            steady_speed(&lo)
+        );
+        // Four liftoffs: the last two of their three cycles.
+        assert!((steady_speed(&lo[1..]) - 1.4).abs() < 1e-12);
+        // A slow cycle in the second half counts.
+        let slow_end = [lo[0], lo[1], lo[2], lo[3], (1.3, 1.0)];
+        assert!((steady_speed(&slow_end) - 0.6 / 0.6).abs() < 1e-12);
+        assert!(steady_speed(&lo[..3]).is_nan());
     }
 
     #[test]

@@ -207,6 +207,7 @@ fn tail(path: &Path, lines: usize) -> String {
 struct SimStatus {
     sim_time_s: f64,
     distance_m: f64,
+    electrical_energy_j: Option<f64>,
     finished: bool,
     steps: u64,
     missed: u64,
@@ -229,6 +230,7 @@ impl SimStatus {
         Some(SimStatus {
             sim_time_s: get("sim_time_s")?.parse().ok()?,
             distance_m: get("distance_m")?.parse().ok()?,
+            electrical_energy_j: get("electrical_energy_j").and_then(|v| v.parse().ok()),
             finished: get("finished") == Some("true"),
             steps: count("steps"),
             missed: count("missed_commands"),
@@ -247,6 +249,39 @@ impl SimStatus {
             slips: self.slips,
             slipped_s: self.slipped_s,
         }
+    }
+}
+
+/// What `hoppy run` keeps of `/hop_summary`: the hop table, the energy, and each cycle's
+/// liftoff time and mean speed (for the steady speed).
+#[derive(Default)]
+struct HopLog {
+    table: Vec<HopRecord>,
+    energy: f64,
+    cycles: Vec<(u32, f64, f64)>,
+}
+
+impl HopLog {
+    fn add(&mut self, h: &HopSummary) {
+        if h.electrical_energy.is_finite() {
+            self.energy += h.electrical_energy;
+        }
+        self.table.push(to_record(h));
+        self.cycles
+            .push((h.hop_index, h.liftoff_stamp.to_secs_f64(), h.mean_speed));
+    }
+
+    /// `(liftoff time, forward distance since the first liftoff)` per hop, in hop order: each
+    /// cycle's mean speed (negative forward, as `dq1 R`) times its duration.
+    fn liftoffs(&mut self) -> Vec<(f64, f64)> {
+        self.cycles.sort_by_key(|c| c.0);
+        self.cycles.dedup_by_key(|c| c.0);
+        let mut out: Vec<(f64, f64)> = Vec::with_capacity(self.cycles.len());
+        for &(_, t, v) in &self.cycles {
+            let d = out.last().map_or(0.0, |&(t0, d0)| d0 - v * (t - t0));
+            out.push((t, d));
+        }
+        out
     }
 }
 
@@ -408,23 +443,19 @@ pub fn run(args: RunArgs) -> Result<()> {
     };
     let shutdown = monitor.shutdown();
     let wall = Instant::now();
-    let mut table: Vec<HopRecord> = Vec::new();
+    let mut hop_log = HopLog::default();
     let mut status: Option<SimStatus> = None;
     let mut failure: Option<String> = None;
-    let mut energy = 0.0;
     loop {
         while let Some(h) = summaries.take()? {
-            if h.electrical_energy.is_finite() {
-                energy += h.electrical_energy;
-            }
-            table.push(to_record(&h));
+            hop_log.add(&h);
         }
         while let Some(d) = diagnostics.take()? {
             if let Some(s) = SimStatus::from_diagnostics(&d) {
                 status = Some(s);
             }
         }
-        if complete(&table, hops, status) {
+        if complete(&hop_log.table, hops, status) {
             break;
         }
         if let Ok(Some(status)) = sim.child.try_wait() {
@@ -473,14 +504,11 @@ pub fn run(args: RunArgs) -> Result<()> {
     // Late summaries still in flight (none when the run is complete).
     let settle = Instant::now();
     while failure.is_none()
-        && !complete(&table, hops, status)
+        && !complete(&hop_log.table, hops, status)
         && settle.elapsed() < Duration::from_millis(300)
     {
         while let Some(h) = summaries.take()? {
-            if h.electrical_energy.is_finite() {
-                energy += h.electrical_energy;
-            }
-            table.push(to_record(&h));
+            hop_log.add(&h);
         }
         while let Some(d) = diagnostics.take()? {
             if let Some(s) = SimStatus::from_diagnostics(&d) {
@@ -512,6 +540,10 @@ pub fn run(args: RunArgs) -> Result<()> {
             tracing::warn!(name, %s, "controller exit status");
         }
     }
+    let liftoffs = hop_log.liftoffs();
+    let HopLog {
+        mut table, energy, ..
+    } = hop_log;
     table.sort_by_key(|h| h.hop);
     table.dedup_by_key(|h| h.hop);
     // As the in-process run: distance along the boom over the simulated time.
@@ -520,8 +552,12 @@ pub fn run(args: RunArgs) -> Result<()> {
         Some(s) if s.sim_time_s > 0.0 => (s.sim_time_s, -s.distance_m / s.sim_time_s),
         _ => (0.0, f64::NAN),
     };
+    // Per completed hop, as `hoppy sim`: all the energy drawn over the run (the simulator's
+    // total; the sum over whole hop cycles if its status lacks it).
     let n = table.len().max(1) as f64;
+    let energy = status.and_then(|s| s.electrical_energy_j).unwrap_or(energy);
     let mut summary = Summary::from_table(&table, sim_time, mean_speed, energy / n, wall_s);
+    summary.steady_speed_mps = output::steady_speed(&liftoffs);
     summary.closed_loop = status.map(|s| s.loop_health(stepping == "realtime"));
     let stdout = std::io::stdout();
     let mut out = stdout.lock();

@@ -256,6 +256,23 @@ impl Observer for Progress {
     }
 }
 
+/// Forward distance along the boom at every liftoff, for the summary's steady speed.
+struct LiftoffLog {
+    boom_radius: f64,
+    points: Vec<(f64, f64)>,
+}
+
+impl Observer for LiftoffLog {
+    fn on_step(&mut self, _: &mut StepView<'_>) {}
+    fn on_event(&mut self, e: &Event, state: &SimState) {
+        if matches!(e, Event::Liftoff { .. }) {
+            // The boom yaw decreases as HOPPY hops forward.
+            self.points
+                .push((state.t, -state.q()[0] * self.boom_radius));
+        }
+    }
+}
+
 /// `hoppy sim`.
 pub fn run(args: SimArgs) -> Result<()> {
     if !(args.sample_rate.is_finite() && args.sample_rate > 0.0) {
@@ -294,6 +311,10 @@ pub fn run(args: SimArgs) -> Result<()> {
         None => None,
     };
     let mut progress = Progress::new(t_end);
+    let mut liftoffs = LiftoffLog {
+        boom_radius: model.boom_radius(),
+        points: Vec::new(),
+    };
     let mut no_traj = ();
     let traj_obs: &mut dyn Observer = match traj.as_mut() {
         Some(t) => t,
@@ -321,7 +342,10 @@ pub fn run(args: SimArgs) -> Result<()> {
                 model: &model,
                 tracker: &mut tracker,
             };
-            let mut observers = (&mut hops_obs, &mut (&mut progress, traj_obs));
+            let mut observers = (
+                &mut hops_obs,
+                &mut (&mut liftoffs, &mut (&mut progress, traj_obs)),
+            );
             engine.advance(&mut state, t_end, true, &mut law, &mut observers)?;
             (tracker.table(), state)
         }
@@ -356,7 +380,7 @@ pub fn run(args: SimArgs) -> Result<()> {
             };
             let period_ns = (args.period * 1e9).round() as u64;
             let mut stepper = Stepper::new(engine.clone(), sensors, period_ns)?;
-            let mut observers = (&mut progress, traj_obs);
+            let mut observers = (&mut liftoffs, &mut (&mut progress, traj_obs));
             closed_loop::run(&mut stepper, t_end, &mut law, &mut observers)?;
             (stepper.hop_table(), stepper.state().clone())
         }
@@ -369,7 +393,8 @@ pub fn run(args: SimArgs) -> Result<()> {
         }
         t.out.flush().context("writing the trajectory file")?;
     }
-    let summary = Summary::from_run(&hops, &final_state, model.boom_radius(), elapsed);
+    let mut summary = Summary::from_run(&hops, &final_state, model.boom_radius(), elapsed);
+    summary.steady_speed_mps = output::steady_speed(&liftoffs.points);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     output::write_hops(&mut out, args.format, &hops, &summary)?;

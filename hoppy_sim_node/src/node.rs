@@ -634,7 +634,7 @@ fn step_loop(
     let mut got_first_command = false;
     let mut last_cmd: Option<(u64, [f64; 2])> = None;
     let mut last_diag = Instant::now();
-    let mut last_liftoff: Option<(f64, f64, f64)> = None;
+    let mut last_liftoff: Option<PreviousLiftoff> = None;
     loop {
         if node.shutdown_requested() {
             // Interrupted (Ctrl-C): the run's final state, so that a supervisor such as
@@ -806,7 +806,10 @@ fn step_loop(
             let q1 = s.q()[0];
             let summary = hop_summary(hop, last_liftoff, (s.t, q1, e), model.boom_radius());
             io.hops.publish(summary)?;
-            last_liftoff = Some((hop.liftoff_s.unwrap_or(s.t), q1, e));
+            last_liftoff = Some(PreviousLiftoff {
+                t: hop.liftoff_s.unwrap_or(s.t),
+                reported: (s.t, q1, e),
+            });
         }
         if last_diag.elapsed() >= Duration::from_secs(1) {
             last_diag = Instant::now();
@@ -815,19 +818,32 @@ fn step_loop(
     }
 }
 
+/// The previous hop's liftoff, and the state `(t, q1, electrical energy)` at the end of the
+/// step that reported it.
+#[derive(Debug, Clone, Copy)]
+struct PreviousLiftoff {
+    t: f64,
+    reported: (f64, f64, f64),
+}
+
+/// `now` is `(t, q1, electrical energy)` at the end of the step that completed `hop`; the cycle's
+/// distance, time and energy are taken between two such reports, so they belong together.
 fn hop_summary(
     hop: &HopRecord,
-    previous: Option<(f64, f64, f64)>,
+    previous: Option<PreviousLiftoff>,
     now: (f64, f64, f64),
     boom_radius: f64,
 ) -> HopSummary {
     let ns = |s: f64| stamp((s * 1e9).round().max(0.0) as u64);
     let lo = hop.liftoff_s.unwrap_or(hop.touchdown_s);
     let (mean_speed, flight, energy) = match previous {
-        Some((t_prev, q1_prev, e_prev)) => (
-            (now.1 - q1_prev) * boom_radius / (now.0 - t_prev),
-            hop.touchdown_s - t_prev,
-            now.2 - e_prev,
+        Some(PreviousLiftoff {
+            t,
+            reported: (t_rep, q1_rep, e_rep),
+        }) => (
+            (now.1 - q1_rep) * boom_radius / (now.0 - t_rep),
+            hop.touchdown_s - t,
+            now.2 - e_rep,
         ),
         None => (f64::NAN, f64::NAN, f64::NAN),
     };
@@ -896,6 +912,11 @@ fn publish_diagnostics(
                 kv(
                     "distance_m",
                     format!("{:.9}", stepper.state().q()[0] * stats.boom_radius),
+                ),
+                // Drawn by both motors since the start (J), as the in-process summary uses.
+                kv(
+                    "electrical_energy_j",
+                    format!("{:.9}", stepper.state().energy().electrical),
                 ),
                 kv(
                     "loop_rate",
