@@ -59,12 +59,17 @@ pub struct RunArgs {
     /// Extra `--ros-args` parameters for the controller, `name:=value` (repeatable).
     #[arg(long = "controller-param", value_name = "NAME:=VALUE")]
     pub controller_params: Vec<String>,
+    /// A ROS 2 parameter file for the controller (`--params-file`), e.g.
+    /// `hoppy_controller_node/config/high_speed.yaml`; `--speed` and `--controller-param`
+    /// override it.
+    #[arg(long, value_name = "FILE")]
+    pub controller_params_file: Option<PathBuf>,
     /// Extra `--ros-args` parameters for the simulator, `name:=value` (repeatable).
     #[arg(long = "sim-param", value_name = "NAME:=VALUE")]
     pub sim_params: Vec<String>,
     /// Do not start a controller: use one started elsewhere (e.g. `hoppy_controller_node` on
     /// another host, both with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`).
-    #[arg(long, conflicts_with = "controller_params")]
+    #[arg(long, conflicts_with_all = ["controller_params", "controller_params_file"])]
     pub external_controller: bool,
 }
 
@@ -106,13 +111,16 @@ struct NodeProcess {
 fn spawn_node(
     name: &'static str,
     exe: &Path,
-    params: &[String],
+    (params_file, params): (Option<&Path>, &[String]),
     log_dir: &Path,
     verbose: bool,
 ) -> Result<NodeProcess> {
     let log = log_dir.join(format!("{name}.log"));
     let mut cmd = Command::new(exe);
     cmd.arg("--ros-args");
+    if let Some(f) = params_file {
+        cmd.arg("--params-file").arg(f);
+    }
     for p in params {
         cmd.arg("-p").arg(p);
     }
@@ -406,19 +414,23 @@ pub fn run(args: RunArgs) -> Result<()> {
     sim_params.extend(args.sim_params.iter().cloned());
     let mut ctrl_params = vec![format!("speed:={}", args.speed)];
     ctrl_params.extend(args.controller_params.iter().cloned());
+    if let Some(f) = &args.controller_params_file {
+        // Checked here, so a bad file is our error, not a controller that will not start.
+        crate::sim::controller_params_from_ros_file(f)?;
+    }
 
     // Controller first, so the simulator's first step finds it.
     let mut ctrl = match &ctrl_exe {
         Some(exe) => Some(spawn_node(
             "controller",
             exe,
-            &ctrl_params,
+            (args.controller_params_file.as_deref(), &ctrl_params),
             &log_dir,
             args.verbose,
         )?),
         None => None,
     };
-    let mut sim = spawn_node("sim", &sim_exe, &sim_params, &log_dir, args.verbose)?;
+    let mut sim = spawn_node("sim", &sim_exe, (None, &sim_params), &log_dir, args.verbose)?;
     let viewer = if args.view {
         let v = crate::view::start_live(
             &crate::view::ViewArgs {

@@ -70,7 +70,9 @@ pub struct SimArgs {
     /// Commanded forward speed for the hopping controller (m/s).
     #[arg(long)]
     pub speed: Option<f64>,
-    /// Hopping controller parameters (YAML of its fields).
+    /// Hopping controller parameters: a ROS 2 parameter file (as the node takes with
+    /// `--params-file`, e.g. `hoppy_controller_node/config/high_speed.yaml`), or YAML of its
+    /// fields.
     #[arg(long)]
     pub controller_params: Option<PathBuf>,
     /// URDF to load instead of the packaged one.
@@ -273,6 +275,15 @@ impl Observer for LiftoffLog {
     }
 }
 
+/// The hopping controller's parameters from a ROS 2 parameter file: the defaults with what
+/// the file sets for the controller node (`/hoppy_controller`, or a pattern matching it).
+pub fn controller_params_from_ros_file(path: &std::path::Path) -> Result<HoppingParams> {
+    let file = hoppy_ros::params_file::ParamsFile::load(path)?;
+    HoppingParams::default()
+        .with_ros_params(&file.for_node("/hoppy_controller"))
+        .with_context(|| format!("controller parameters in {}", path.display()))
+}
+
 /// `hoppy sim`.
 pub fn run(args: SimArgs) -> Result<()> {
     if !(args.sample_rate.is_finite() && args.sample_rate > 0.0) {
@@ -355,8 +366,12 @@ pub fn run(args: SimArgs) -> Result<()> {
                     let text = std::fs::read_to_string(p).with_context(|| {
                         format!("reading controller parameters {}", p.display())
                     })?;
-                    serde_yaml::from_str(&text)
-                        .with_context(|| format!("parsing {}", p.display()))?
+                    if text.contains("ros__parameters") {
+                        controller_params_from_ros_file(p)?
+                    } else {
+                        serde_yaml::from_str(&text)
+                            .with_context(|| format!("parsing {}", p.display()))?
+                    }
                 }
                 None => HoppingParams::default(),
             };

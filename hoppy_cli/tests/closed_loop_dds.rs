@@ -52,3 +52,57 @@ fn lockstep_over_dds_matches_the_in_process_loop() {
         assert!(r[7] > 15.0, "peak force {r:?}");
     }
 }
+
+/// Steady speed (second half of the hops, from the simulator's `/hop_summary`) of a 10 s
+/// `hoppy run` from rest, with its hop count; asserts that no step went without its command.
+fn steady_speed_over_dds(mode: &str, v: f64, extra: &[&str]) -> (f64, u64) {
+    let speed = v.to_string();
+    let mut args = vec![
+        "run",
+        "--duration",
+        "10",
+        "--speed",
+        &speed,
+        "--mode",
+        mode,
+        "--format",
+        "json",
+        "--timeout",
+        "120",
+    ];
+    args.extend_from_slice(extra);
+    let doc: serde_json::Value = serde_json::from_str(&hoppy(&args)).expect("json");
+    let s = &doc["summary"];
+    let missed = s["closed_loop"]["steps_without_their_command"].as_u64();
+    assert_eq!(missed, Some(0), "{mode} at {v} m/s: {s}");
+    (
+        s["steady_speed_mps"].as_f64().unwrap_or(f64::NAN),
+        s["hops_completed"].as_u64().unwrap_or(0),
+    )
+}
+
+/// The tracking test over DDS: from rest, 0.6 and 1.0 m/s in both fidelity modes within 10 %;
+/// 1.4 m/s with the fast-running parameter file at its measured top speed (above 1.2 m/s, not
+/// within 10 %: see the controller's README).
+#[test]
+fn over_dds_it_tracks_commanded_speeds_in_both_modes() {
+    for mode in ["reference", "physical"] {
+        for v in [0.6, 1.0] {
+            let (steady, hops) = steady_speed_over_dds(mode, v, &[]);
+            assert!(hops >= 30, "{mode} at {v} m/s: only {hops} hops");
+            assert!(
+                ((steady - v) / v).abs() < 0.10,
+                "{mode} at {v} m/s: steady speed {steady:.3} m/s over {hops} hops"
+            );
+        }
+        let file = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../hoppy_controller_node/config/high_speed.yaml"
+        );
+        let (steady, hops) = steady_speed_over_dds(mode, 1.4, &["--controller-params-file", file]);
+        assert!(
+            steady > 1.2 && steady < 1.4,
+            "{mode} at 1.4 m/s, high-speed parameters: {steady:.3} m/s over {hops} hops"
+        );
+    }
+}

@@ -22,6 +22,12 @@ pub enum ControlError {
         /// Why it was rejected.
         reason: String,
     },
+    /// A parameter file names a parameter the controller does not have.
+    #[error("unknown controller parameter `{name}`")]
+    UnknownParameter {
+        /// The name in the file.
+        name: String,
+    },
     /// An input sample was rejected.
     #[error("rejected controller input: {reason}")]
     BadInput {

@@ -75,6 +75,49 @@ fn tracks_1_4_m_per_s_in_both_modes() {
     }
 }
 
+/// The parameter file for fast running (`config/high_speed.yaml`), over the defaults.
+fn high_speed() -> hoppy_controller_node::HoppingParams {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/config/high_speed.yaml");
+    let file = hoppy_ros::params_file::ParamsFile::load(std::path::Path::new(path)).expect("file");
+    hoppy_controller_node::HoppingParams::default()
+        .with_ros_params(&file.for_node("/hoppy_controller"))
+        .expect("valid parameters")
+}
+
+/// With `config/high_speed.yaml` the robot runs at about 1.22 m/s for a 1.4 m/s command in
+/// both modes (the defaults: 1.07), short of the 10 % band (1.26); it still tracks 0.6 and
+/// 1.0. (Its recovery from kicks at speed is not asserted: it depends on the values' 4th
+/// digit, see the README.)
+#[test]
+fn with_the_high_speed_parameters_it_runs_faster_and_steadily() {
+    for mode in modes() {
+        let mut cfg = RunConfig::new(mode, 1.4);
+        cfg.params = high_speed();
+        cfg.params.speed_command = 1.4;
+        cfg.duration = 10.0;
+        let r = simulate(&cfg);
+        assert!(r.error.is_none(), "{mode:?}: {:?}", r.error);
+        let (mean, n) = r.mean_speed_after(SETTLE);
+        assert!(
+            n >= 20 && mean > 1.2,
+            "{mode:?}: {mean:.3} m/s over {n} hops"
+        );
+        assert!(r.min_apex_after(SETTLE) > 0.165, "{mode:?}");
+        let defaults = simulate(&RunConfig::new(mode, 1.4))
+            .mean_speed_after(SETTLE)
+            .0;
+        assert!(
+            mean > defaults + 0.1,
+            "{mode:?}: {mean:.3} against {defaults:.3}"
+        );
+        for v in [0.6, 1.0] {
+            let mut slow = cfg.clone();
+            slow.params.speed_command = v;
+            assert_tracks(&simulate(&slow), v, SETTLE, 0.10, &format!("{mode:?} {v}"));
+        }
+    }
+}
+
 #[test]
 fn recovers_from_kicks() {
     // Off the 1 ms grid on purpose: a kick edge exactly on a control period boundary trips the

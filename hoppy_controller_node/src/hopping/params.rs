@@ -285,6 +285,78 @@ const fn lim(name: &'static str, min: f64, max: f64, description: &'static str) 
 }
 
 impl HoppingParams {
+    /// These parameters with a ROS 2 parameter file's values for the controller node applied
+    /// (`hoppy_ros::params_file::ParamsFile::for_node`): the node's names (`speed` for
+    /// `speed_command`, arrays as double arrays), so one file serves the node and the
+    /// in-process runs. The result is validated; errors name the parameter.
+    ///
+    /// ```
+    /// use hoppy_controller_node::HoppingParams;
+    /// use hoppy_ros::ParamValue;
+    /// let set = [
+    ///     ("speed".to_string(), ParamValue::Double(1.2)),
+    ///     ("q_stance".to_string(), ParamValue::DoubleArray(vec![1.5, -1.6])),
+    /// ];
+    /// let p = HoppingParams::default().with_ros_params(&set).unwrap();
+    /// assert_eq!((p.speed_command, p.q_stance), (1.2, [1.5, -1.6]));
+    /// let bad = [("q_stance".to_string(), ParamValue::DoubleArray(vec![1.5]))];
+    /// assert!(HoppingParams::default().with_ros_params(&bad).is_err());
+    /// ```
+    pub fn with_ros_params(
+        &self,
+        params: &[(String, hoppy_ros::ParamValue)],
+    ) -> Result<Self, ControlError> {
+        use hoppy_ros::ParamValue;
+        let mut p = self.clone();
+        for (name, value) in params {
+            let field = if name == "speed" {
+                "speed_command"
+            } else {
+                name
+            };
+            let unknown = || ControlError::UnknownParameter { name: name.clone() };
+            match value {
+                ParamValue::Bool(b) if field == "back_emf_compensation" => {
+                    p.back_emf_compensation = *b;
+                }
+                // Setting is the guard: false for a name the controller does not have.
+                ParamValue::Double(v) if p.set_value(field, *v) => {}
+                ParamValue::Integer(i) if p.set_value(field, *i as f64) => {}
+                ParamValue::Double(_) | ParamValue::Integer(_) => return Err(unknown()),
+                ParamValue::DoubleArray(vs) => {
+                    let prefix = format!("{field}[");
+                    let len = LIMITS
+                        .iter()
+                        .filter(|l| l.name.starts_with(&prefix))
+                        .count();
+                    let Some(first) = LIMITS.iter().find(|l| l.name.starts_with(&prefix)) else {
+                        return Err(unknown());
+                    };
+                    if vs.len() != len {
+                        return Err(ControlError::BadParameter {
+                            name: first.name,
+                            reason: format!("`{field}` takes {len} values, got {}", vs.len()),
+                        });
+                    }
+                    for (i, v) in vs.iter().enumerate() {
+                        p.set_value(&format!("{field}[{i}]"), *v);
+                    }
+                }
+                other => {
+                    return match LIMITS.iter().find(|l| l.name == field) {
+                        Some(l) => Err(ControlError::BadParameter {
+                            name: l.name,
+                            reason: format!("expected a number, got {other:?}"),
+                        }),
+                        None => Err(unknown()),
+                    }
+                }
+            }
+        }
+        p.validate()?;
+        Ok(p)
+    }
+
     /// The numeric fields in [`LIMITS`] order.
     pub fn values(&self) -> Vec<f64> {
         LIMITS
