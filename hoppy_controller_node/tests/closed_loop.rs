@@ -44,7 +44,7 @@ fn tracks_0_6_and_1_0_m_per_s_in_both_modes() {
     }
 }
 
-/// The simulated motors cap the sustained speed at about 1.07 m/s in both modes (see the
+/// With the default parameters the sustained speed is about 1.07 m/s in both modes (see the
 /// README): 1.4 m/s is not reached. The controller must then run at its limit, steadily, not
 /// fall or stall.
 #[test]
@@ -63,11 +63,11 @@ fn at_1_4_m_per_s_it_saturates_gracefully() {
     }
 }
 
-/// The specification's 1.4 m/s target. Fails: the measured limit is about 1.07 m/s (README,
-/// "Limitations"). Kept to be run by hand: `cargo test --release -p hoppy_controller_node
+/// The specification's 1.4 m/s target. Fails: the measured limit is about 1.07 m/s with the
+/// defaults, 1.22 m/s with `config/high_speed.yaml` (README, "Limitations"). Kept to be run by hand: `cargo test --release -p hoppy_controller_node
 /// --test closed_loop -- --ignored`.
 #[test]
-#[ignore = "1.4 m/s exceeds the simulated robot's measured top speed (about 1.07 m/s)"]
+#[ignore = "1.4 m/s exceeds the measured top speed (about 1.07 m/s with the defaults)"]
 fn tracks_1_4_m_per_s_in_both_modes() {
     for mode in modes() {
         let r = simulate(&RunConfig::new(mode, 1.4));
