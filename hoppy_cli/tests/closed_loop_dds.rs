@@ -7,8 +7,12 @@
 
 use hoppy_test_support::netns_command;
 
-fn hoppy(args: &[&str]) -> String {
+/// Runs `hoppy` on ROS domain `domain`. The tests of this file run at the same time, in one
+/// network namespace when the suite runs inside one: each on its own domain, or one run's
+/// controller would answer the other's simulator.
+fn hoppy(domain: u32, args: &[&str]) -> String {
     let out = netns_command(env!("CARGO_BIN_EXE_hoppy"))
+        .env("ROS_DOMAIN_ID", domain.to_string())
         .args(args)
         .output()
         .expect("running hoppy");
@@ -33,16 +37,22 @@ fn rows(csv: &str) -> Vec<Vec<f64>> {
 
 #[test]
 fn lockstep_over_dds_matches_the_in_process_loop() {
-    let over_dds = hoppy(&["run", "--hops", "6", "--format", "csv", "--timeout", "120"]);
-    let in_process = hoppy(&[
-        "sim",
-        "--controller",
-        "hopping",
-        "--hops",
-        "6",
-        "--format",
-        "csv",
-    ]);
+    let over_dds = hoppy(
+        11,
+        &["run", "--hops", "6", "--format", "csv", "--timeout", "120"],
+    );
+    let in_process = hoppy(
+        11,
+        &[
+            "sim",
+            "--controller",
+            "hopping",
+            "--hops",
+            "6",
+            "--format",
+            "csv",
+        ],
+    );
     assert_eq!(over_dds, in_process);
     let table = rows(&over_dds);
     assert_eq!(table.len(), 6, "{over_dds}");
@@ -71,7 +81,7 @@ fn steady_speed_over_dds(mode: &str, v: f64, extra: &[&str]) -> (f64, u64) {
         "120",
     ];
     args.extend_from_slice(extra);
-    let doc: serde_json::Value = serde_json::from_str(&hoppy(&args)).expect("json");
+    let doc: serde_json::Value = serde_json::from_str(&hoppy(12, &args)).expect("json");
     let s = &doc["summary"];
     let missed = s["closed_loop"]["steps_without_their_command"].as_u64();
     assert_eq!(missed, Some(0), "{mode} at {v} m/s: {s}");
