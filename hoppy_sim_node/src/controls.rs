@@ -92,6 +92,11 @@ impl SimControls {
         Ok(())
     }
 
+    /// Resets done so far.
+    pub fn resets(&self) -> u64 {
+        self.resets
+    }
+
     /// Applies pending kicks, resets and pause requests before a step; while paused, blocks
     /// (watching the topics and the shutdown flag). Returns how long it was paused, so that a
     /// wall-clock schedule can be shifted by that much.

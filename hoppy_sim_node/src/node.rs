@@ -635,6 +635,7 @@ fn step_loop(
     let mut last_cmd: Option<(u64, [f64; 2])> = None;
     let mut last_diag = Instant::now();
     let mut last_liftoff: Option<PreviousLiftoff> = None;
+    let mut resets_seen = controls.resets();
     loop {
         if node.shutdown_requested() {
             // Interrupted (Ctrl-C): the run's final state, so that a supervisor such as
@@ -645,6 +646,12 @@ fn step_loop(
         }
         // Kicks, resets and pauses (a pause shifts the wall-clock schedule).
         schedule.shift(controls.before_step(node, stepper)?);
+        if controls.resets() != resets_seen {
+            // The robot is back at the start: the next hop is a first hop again (its cycle
+            // would otherwise span the jump back, with a distance it never travelled).
+            resets_seen = controls.resets();
+            last_liftoff = None;
+        }
         let t_ns = stepper.t_ns();
         if cfg.hops.is_some_and(|h| stepper.state().liftoffs >= h)
             || cfg.duration_ns.is_some_and(|d| t_ns >= d)
