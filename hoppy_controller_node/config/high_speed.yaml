@@ -6,7 +6,8 @@
 # peak limit and +-1.5 N s kicks at 1.4 m/s must not make it fall). Measured: 1.22-1.24 m/s for a
 # 1.4 m/s command (the defaults: 1.07), 0.6 and 1.0 m/s within 1 %. Not as robust as the
 # defaults: it does not recover from the dropouts and vertical kicks at 1 m/s that they recover
-# from, and its kick recovery at 1.4 m/s depends on the 4th digit of these values (README).
+# from, and after a backward kick at 1.4 m/s in reference mode its hip sinks below the floor
+# (contact is at the toe only) before the gait comes back (README).
 # Only the values that differ from the defaults are here.
 /**:
   ros__parameters:

@@ -86,8 +86,8 @@ fn high_speed() -> hoppy_controller_node::HoppingParams {
 
 /// With `config/high_speed.yaml` the robot runs at about 1.22 m/s for a 1.4 m/s command in
 /// both modes (the defaults: 1.07), short of the 10 % band (1.26); it still tracks 0.6 and
-/// 1.0. (Its recovery from kicks at speed is not asserted: it depends on the values' 4th
-/// digit, see the README.)
+/// 1.0. (Its recovery from kicks at speed is not asserted: after a backward kick in reference
+/// mode its hip sinks below the floor first, see the README.)
 #[test]
 fn with_the_high_speed_parameters_it_runs_faster_and_steadily() {
     for mode in modes() {
