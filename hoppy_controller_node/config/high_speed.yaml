@@ -3,7 +3,7 @@
 #   hoppy sim --controller hopping --speed 1.4 --controller-params hoppy_controller_node/config/high_speed.yaml
 #   hoppy_controller_node --ros-args --params-file hoppy_controller_node/config/high_speed.yaml
 # Found by examples/search.rs --robust (both fidelity modes, 0.6/1.0/1.4 m/s; a 10 % higher
-# peak limit and +-1.5 N s kicks at 1.4 m/s must not make it fall). Measured: 1.22-1.24 m/s for a
+# peak limit and +-1.5 N s kicks at 1.4 m/s must leave it at speed 3.5 s later). Measured: 1.22-1.24 m/s for a
 # 1.4 m/s command (the defaults: 1.07), 0.6 and 1.0 m/s within 1 %. Not as robust as the
 # defaults: it does not recover from the dropouts and vertical kicks at 1 m/s that they recover
 # from, and after a backward kick at 1.4 m/s in reference mode its hip sinks below the floor
