@@ -7,8 +7,8 @@
 //!
 //! Score of a parameter set: for every mode and commanded speed, the mean forward speed over
 //! the hops after 5 s against the command (relative error), plus the worst single hop's
-//! relative error over the last 10 hops (weighted 0.25); a run that ends in an error or falls
-//! scores 10. The score is the worst case over modes and speeds (lower is better). With
+//! relative error over the last 10 hops (weighted 0.25); a run that ends in an error, falls
+//! or brings the hip within 3 cm of the ground scores 10. The score is the worst case over modes and speeds (lower is better). With
 //! `--robust`, the top speed must also survive a 10 % higher horizontal peak limit and forward
 //! and backward kicks (1.5 N s at 4 s, back on speed after 7.5 s).
 
@@ -73,6 +73,12 @@ impl Rng {
     }
 }
 
+/// The hip came within 3 cm of the ground: the body would be on it (contact is at the toe
+/// only in the simulator, so it would sink through and could get up again).
+fn below(r: &common::RunReport) -> bool {
+    r.min_hip < 0.03
+}
+
 fn score(params: &HoppingParams, speeds: &[f64], time: f64, robust: bool) -> (f64, Vec<f64>) {
     let mut worst = 0.0f64;
     let mut means = Vec::new();
@@ -86,7 +92,7 @@ fn score(params: &HoppingParams, speeds: &[f64], time: f64, robust: bool) -> (f6
             let r = common::simulate(&cfg);
             let (mean, n) = r.mean_speed_after(5.0);
             means.push(mean);
-            let s = if r.error.is_some() || n < 5 || r.min_apex_after(5.0) < 0.165 {
+            let s = if r.error.is_some() || n < 5 || r.min_apex_after(5.0) < 0.165 || below(&r) {
                 10.0
             } else {
                 ((mean - v) / v).abs() + 0.25 * r.worst_hop_error_last(10, v)
@@ -101,7 +107,7 @@ fn score(params: &HoppingParams, speeds: &[f64], time: f64, robust: bool) -> (f6
             harder.params.horizontal_peak_limit *= 1.1;
             let r = common::simulate(&harder);
             let (mean, _) = r.mean_speed_after(5.0);
-            let fell = r.error.is_some() || r.min_apex_after(5.0) < 0.15;
+            let fell = r.error.is_some() || r.min_apex_after(5.0) < 0.15 || below(&r);
             worst = worst.max(if fell {
                 10.0
             } else {
@@ -116,7 +122,7 @@ fn score(params: &HoppingParams, speeds: &[f64], time: f64, robust: bool) -> (f6
                 }];
                 let r = common::simulate(&kicked);
                 let (mean, n) = r.mean_speed_after(7.5);
-                let s = if r.error.is_some() || n < 5 || r.min_apex_after(7.5) < 0.15 {
+                let s = if r.error.is_some() || n < 5 || r.min_apex_after(7.5) < 0.15 || below(&r) {
                     10.0
                 } else {
                     ((mean - v) / v).abs()
