@@ -19,6 +19,7 @@ use std::sync::{Arc, Mutex};
 
 use hoppy_controller_node::hopping::LIMITS;
 use hoppy_controller_node::HoppingParams;
+use hoppy_sim_node::sensors::SplitMix64;
 use hoppy_sim_node::FidelityMode;
 
 /// The parameters searched by default, with the scale of one unit step of the search.
@@ -54,24 +55,6 @@ const SEARCHED: &[(&str, f64)] = &[
     ("foot_offset", 0.01),
     ("min_stance_time", 0.01),
 ];
-
-struct Rng(u64);
-
-impl Rng {
-    fn next_f64(&mut self) -> f64 {
-        // xorshift64*: enough for a tuning search, and reproducible from the seed.
-        self.0 ^= self.0 >> 12;
-        self.0 ^= self.0 << 25;
-        self.0 ^= self.0 >> 27;
-        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn normal(&mut self) -> f64 {
-        let u = self.next_f64().max(1e-300);
-        let v = self.next_f64();
-        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
-    }
-}
 
 /// The hip came within 3 cm of the ground: the body would be on it (contact is at the toe
 /// only in the simulator, so it would sink through and could get up again).
@@ -176,7 +159,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .copied()
         .filter(|(n, _)| only.as_ref().is_none_or(|o| o.iter().any(|x| x == n)))
         .collect();
-    let mut rng = Rng(seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1);
+    let mut rng = SplitMix64::new(seed);
     let (mut best, means) = score(&params, &speeds, time, robust);
     println!("start score {best:.4} means {means:.3?}");
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
