@@ -279,8 +279,15 @@ impl Observer for LiftoffLog {
 /// the file sets for the controller node (`/hoppy_controller`, or a pattern matching it).
 pub fn controller_params_from_ros_file(path: &std::path::Path) -> Result<HoppingParams> {
     let file = hoppy_ros::params_file::ParamsFile::load(path)?;
+    controller_params_in(&file, path)
+}
+
+fn controller_params_in(
+    file: &hoppy_ros::params_file::ParamsFile,
+    path: &std::path::Path,
+) -> Result<HoppingParams> {
     HoppingParams::default()
-        .with_ros_params(&file.for_node("/hoppy_controller"))
+        .with_params_file(file)
         .with_context(|| format!("controller parameters in {}", path.display()))
 }
 
@@ -367,7 +374,15 @@ pub fn run(args: SimArgs) -> Result<()> {
                         format!("reading controller parameters {}", p.display())
                     })?;
                     if text.contains("ros__parameters") {
-                        controller_params_from_ros_file(p)?
+                        // The text read above, not the file again.
+                        let file =
+                            hoppy_ros::params_file::ParamsFile::parse(&text).map_err(|reason| {
+                                hoppy_ros::RosError::ParamsFile {
+                                    path: p.clone(),
+                                    reason,
+                                }
+                            })?;
+                        controller_params_in(&file, p)?
                     } else {
                         serde_yaml::from_str(&text)
                             .with_context(|| format!("parsing {}", p.display()))?

@@ -5,7 +5,7 @@
 
 use std::collections::VecDeque;
 
-use hoppy_controller_node::hopping::LIMITS;
+use hoppy_controller_node::hopping::{ros_param_name, LIMITS};
 use hoppy_controller_node::{ControllerInput, ControllerOutput, HoppingParams};
 use hoppy_ros::msgs::builtin_interfaces::Time;
 use hoppy_ros::msgs::diagnostic_msgs::{DiagnosticArray, DiagnosticStatus, KeyValue};
@@ -180,15 +180,6 @@ pub fn motor_voltage(stamp: Time, volts: [f64; 2]) -> MotorVoltage {
     }
 }
 
-/// The ROS name of a [`LIMITS`] field: the speed command is `speed` (what the launch files and
-/// `hoppy run` pass), array elements are parameters of their array.
-fn ros_name(field: &str) -> &str {
-    match field {
-        "speed_command" => "speed",
-        other => other,
-    }
-}
-
 /// Splits `name[i]` into the array name and index.
 fn array_element(field: &str) -> Option<(&str, usize)> {
     let (name, rest) = field.split_once('[')?;
@@ -213,7 +204,7 @@ impl NodeParams {
             let default = defaults.value(l.name).unwrap_or(f64::NAN);
             match array_element(l.name) {
                 None => {
-                    let decl = ParamDecl::new(ros_name(l.name), default)
+                    let decl = ParamDecl::new(ros_param_name(l.name), default)
                         .range(l.min, l.max, 0.0)
                         .description(l.description);
                     scalars.push((l.name, node.declare_param(decl)?));
@@ -471,8 +462,8 @@ mod tests {
 
     #[test]
     fn ros_names_and_arrays() {
-        assert_eq!(ros_name("speed_command"), "speed");
-        assert_eq!(ros_name("kp_flight"), "kp_flight");
+        assert_eq!(ros_param_name("speed_command"), "speed");
+        assert_eq!(ros_param_name("kp_flight"), "kp_flight");
         assert_eq!(array_element("q_stance[1]"), Some(("q_stance", 1)));
         assert_eq!(array_element("kp_flight"), None);
         let elements: Vec<_> = LIMITS

@@ -40,7 +40,8 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run() -> Result<()> {
-    let builder = NodeBuilder::from_args(std::env::args(), "hoppy_controller")?;
+    let builder =
+        NodeBuilder::from_args(std::env::args(), hoppy_controller_node::hopping::NODE_NAME)?;
     if builder.user_args().len() > 1 {
         bail!(
             "unexpected arguments {:?}: hoppy_controller_node takes only --ros-args",

@@ -90,7 +90,7 @@ fn high_speed() -> hoppy_controller_node::HoppingParams {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/config/high_speed.yaml");
     let file = hoppy_ros::params_file::ParamsFile::load(std::path::Path::new(path)).expect("file");
     hoppy_controller_node::HoppingParams::default()
-        .with_ros_params(&file.for_node("/hoppy_controller"))
+        .with_params_file(&file)
         .expect("valid parameters")
 }
 

@@ -24,7 +24,7 @@ use nalgebra::{Matrix2, Vector2, Vector4};
 use serde::{Deserialize, Serialize};
 
 pub use fsm::{ContactFsm, ControlPhase, LiftoffCause, Transition};
-pub use params::{HoppingParams, Limits, LIMITS};
+pub use params::{ros_param_name, HoppingParams, Limits, LIMITS, NODE_NAME};
 pub use speed::{SpeedEstimator, SpeedRegulator};
 pub use swing::{swing, SwingPoint};
 

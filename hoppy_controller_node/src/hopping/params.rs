@@ -284,7 +284,39 @@ const fn lim(name: &'static str, min: f64, max: f64, description: &'static str) 
     }
 }
 
+/// The controller node's name: its parameters in a ROS 2 parameter file are under it.
+pub const NODE_NAME: &str = "hoppy_controller";
+
+/// Fields whose ROS parameter has another name, `(field, parameter)`.
+const ROS_RENAMED: [(&str, &str); 1] = [("speed_command", "speed")];
+
+/// The node's parameter name for field `field`: the same, but the speed command is `speed`
+/// (what the launch files and `hoppy run` pass); array elements are parameters of their array.
+pub fn ros_param_name(field: &str) -> &str {
+    ROS_RENAMED
+        .iter()
+        .find(|(f, _)| *f == field)
+        .map_or(field, |(_, r)| r)
+}
+
+/// The field of the node's parameter `name` (the inverse of [`ros_param_name`]).
+fn field_of_ros_param(name: &str) -> &str {
+    ROS_RENAMED
+        .iter()
+        .find(|(_, r)| *r == name)
+        .map_or(name, |(f, _)| f)
+}
+
 impl HoppingParams {
+    /// [`Self::with_ros_params`] with what a ROS 2 parameter file sets for the controller node
+    /// (`/hoppy_controller`, or a pattern matching it).
+    pub fn with_params_file(
+        &self,
+        file: &hoppy_ros::params_file::ParamsFile,
+    ) -> Result<Self, ControlError> {
+        self.with_ros_params(&file.for_node(&format!("/{NODE_NAME}")))
+    }
+
     /// These parameters with a ROS 2 parameter file's values for the controller node applied
     /// (`hoppy_ros::params_file::ParamsFile::for_node`): the node's names (`speed` for
     /// `speed_command`, arrays as double arrays), so one file serves the node and the
@@ -309,11 +341,7 @@ impl HoppingParams {
         use hoppy_ros::ParamValue;
         let mut p = self.clone();
         for (name, value) in params {
-            let field = if name == "speed" {
-                "speed_command"
-            } else {
-                name
-            };
+            let field = field_of_ros_param(name);
             let unknown = || ControlError::UnknownParameter { name: name.clone() };
             match value {
                 ParamValue::Bool(b) if field == "back_emf_compensation" => {
