@@ -86,6 +86,27 @@ class MotorVoltage(IdlStruct, typename="hoppy_msgs::msg::dds_::MotorVoltage_"):
 
 
 @dataclass
+class HopSummary(IdlStruct, typename="hoppy_msgs::msg::dds_::HopSummary_"):
+    header: Header = field(default_factory=Header)
+    hop_index: uint32 = 0
+    touchdown_stamp: Time = field(default_factory=Time)
+    liftoff_stamp: Time = field(default_factory=Time)
+    stance_duration: float64 = 0.0
+    flight_duration: float64 = 0.0
+    apex_height: float64 = 0.0
+    touchdown_speed: float64 = 0.0
+    liftoff_speed: float64 = 0.0
+    mean_speed: float64 = 0.0
+    peak_normal_force: float64 = 0.0
+    electrical_energy: float64 = 0.0
+
+
+@dataclass
+class Bool(IdlStruct, typename="std_msgs::msg::dds_::Bool_"):
+    data: bool = False
+
+
+@dataclass
 class String(IdlStruct, typename="std_msgs::msg::dds_::String_"):
     data: str = ""
 

@@ -9,33 +9,9 @@ import json
 import math
 import subprocess
 import time
-from dataclasses import dataclass, field
 
 import ros_peers as rp
-from cyclonedds.idl import IdlStruct
-from cyclonedds.idl.types import float64, uint32
 from hoppy_bins import binary
-
-
-@dataclass
-class HopSummary(IdlStruct, typename="hoppy_msgs::msg::dds_::HopSummary_"):
-    header: rp.Header = field(default_factory=rp.Header)
-    hop_index: uint32 = 0
-    touchdown_stamp: rp.Time = field(default_factory=rp.Time)
-    liftoff_stamp: rp.Time = field(default_factory=rp.Time)
-    stance_duration: float64 = 0.0
-    flight_duration: float64 = 0.0
-    apex_height: float64 = 0.0
-    touchdown_speed: float64 = 0.0
-    liftoff_speed: float64 = 0.0
-    mean_speed: float64 = 0.0
-    peak_normal_force: float64 = 0.0
-    electrical_energy: float64 = 0.0
-
-
-@dataclass
-class Bool(IdlStruct, typename="std_msgs::msg::dds_::Bool_"):
-    data: bool = False
 
 
 RELIABLE = rp.qos(reliable=True, depth=200)
@@ -43,8 +19,8 @@ RELIABLE = rp.qos(reliable=True, depth=200)
 
 def test_a_reset_mid_run_starts_the_hops_again():
     dp = rp.participant(0)
-    hops = rp.reader(dp, "rt/hop_summary", HopSummary, RELIABLE)
-    reset = rp.writer(dp, "rt/sim/reset", Bool, rp.qos(reliable=True, depth=10))
+    hops = rp.reader(dp, "rt/hop_summary", rp.HopSummary, RELIABLE)
+    reset = rp.writer(dp, "rt/sim/reset", rp.Bool, rp.qos(reliable=True, depth=10))
     run = subprocess.Popen(
         [str(binary("hoppy")), "run", "--duration", "14", "--format", "json", "--timeout", "120"],
         stdout=subprocess.PIPE,
@@ -57,7 +33,7 @@ def test_a_reset_mid_run_starts_the_hops_again():
     while run.poll() is None and time.monotonic() < deadline:
         seen.extend(rp.take_valid(hops))
         if not sent and len(seen) >= 10 and reset.get_matched_subscriptions():
-            reset.write(Bool(data=True))
+            reset.write(rp.Bool(data=True))
             sent = True
         time.sleep(0.01)
     out, err = run.communicate(timeout=30)
