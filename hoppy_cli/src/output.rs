@@ -221,22 +221,30 @@ pub fn write_hops(
                 "{} hops in {:.3} s simulated ({:.3} s wall, {:.1}x real time)",
                 s.hops_completed, s.sim_time_s, s.wall_time_s, s.real_time_factor
             )?;
-            writeln!(out, "mean forward speed  {:8.3} m/s", s.mean_speed_mps)?;
+            // A value the run has too few hops for is a dash, as in the table.
+            let num = |v: f64| {
+                if v.is_finite() {
+                    format!("{v:8.3}")
+                } else {
+                    format!("{:>8}", "-")
+                }
+            };
+            writeln!(out, "mean forward speed  {} m/s", num(s.mean_speed_mps))?;
             writeln!(
                 out,
-                "steady forward speed{:8.3} m/s (second half of the hops)",
-                s.steady_speed_mps
+                "steady forward speed{} m/s (second half of the hops)",
+                num(s.steady_speed_mps)
             )?;
-            writeln!(out, "mean stance time    {:8.3} s", s.mean_stance_s)?;
+            writeln!(out, "mean stance time    {} s", num(s.mean_stance_s))?;
             writeln!(
                 out,
-                "mean apex hip height{:8.3} m",
-                s.mean_apex_hip_height_m
+                "mean apex hip height{} m",
+                num(s.mean_apex_hip_height_m)
             )?;
             writeln!(
                 out,
-                "energy per hop      {:8.3} J electrical",
-                s.electrical_energy_per_hop_j
+                "energy per hop      {} J electrical",
+                num(s.electrical_energy_per_hop_j)
             )?;
             if let Some(l) = &s.closed_loop {
                 writeln!(out, "{}", l.describe())?;

@@ -286,6 +286,9 @@ impl HopLog {
         self.cycles.dedup_by_key(|c| c.0);
         let mut out: Vec<(f64, f64)> = Vec::with_capacity(self.cycles.len());
         for &(_, t, v) in &self.cycles {
+            // NaN: a hop reported in the same simulator step as the one before (contact
+            // chatter when the gait is lost), so no distance between the two reports.
+            let v = if v.is_finite() { v } else { 0.0 };
             let d = out.last().map_or(0.0, |&(t0, d0)| d0 - v * (t - t0));
             out.push((t, d));
         }
@@ -595,4 +598,29 @@ fn complete(table: &[HopRecord], hops: Option<u32>, status: Option<SimStatus>) -
     seen.sort_unstable();
     seen.dedup();
     finished && seen.len() >= n as usize
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_hop_without_a_cycle_speed_does_not_void_the_distance() {
+        // Hops 3 and 4 were reported in one step: hop 4 has no cycle speed (NaN).
+        let mut log = HopLog {
+            cycles: vec![
+                (1, 0.2, f64::NAN),
+                (2, 0.4, -1.0),
+                (4, 0.6005, f64::NAN),
+                (3, 0.6, -1.0),
+                (5, 0.8, -1.0),
+                (6, 1.0, -1.0),
+            ],
+            ..HopLog::default()
+        };
+        let lo = log.liftoffs();
+        assert_eq!(lo.len(), 6);
+        assert!((lo[5].1 - 0.8).abs() < 1e-3, "{lo:?}");
+        assert!((output::steady_speed(&lo) - 1.0).abs() < 0.01, "{lo:?}");
+    }
 }

@@ -25,7 +25,8 @@ float64 apex_height
 float64 touchdown_speed
 float64 liftoff_speed
 
-# Mean forward speed over the hop cycle (distance / cycle time), in m/s; NaN for the first hop.
+# Mean forward speed over the hop cycle (distance / cycle time), in m/s; NaN for the first hop
+# and for a hop completed in the same simulator step as the one before it (no time between).
 float64 mean_speed
 
 # Peak normal ground reaction force during stance, in N; NaN when unknown.

@@ -70,7 +70,8 @@ ros_message! {
         pub touchdown_speed: f64,
         /// Forward hip speed at liftoff (m/s).
         pub liftoff_speed: f64,
-        /// Mean forward speed over the hop cycle (m/s); NaN for the first hop.
+        /// Mean forward speed over the hop cycle (m/s); NaN for the first hop and for a hop
+        /// completed in the same simulator step as the one before it.
         pub mean_speed: f64,
         /// Peak normal force in stance (N); NaN when unknown.
         pub peak_normal_force: f64,

@@ -424,8 +424,10 @@ def colcon_install():
         (ws / "build" / name).symlink_to(cargo_target, target_is_directory=True)
     env.pop("AMENT_PREFIX_PATH", None)
     env["CARGO_NET_OFFLINE"] = "true"  # everything is in Cargo.lock and the local registry
+    # console_direct (colcon-core's one output handler) passes cargo's own output through, so a
+    # failing build shows cargo's error below instead of only colcon's "Failed <<< pkg".
     cmd = [colcon, "build", "--packages-ignore", "hoppy_msgs", "--packages-select", *selected,
-           "--event-handlers", "console_direct-", "--cargo-args", "--release"]
+           "--event-handlers", "console_direct+", "--cargo-args", "--release"]
     t0 = time.monotonic()
     out = subprocess.run(cmd, cwd=ws, env=env, capture_output=True, text=True)
     took = time.monotonic() - t0
