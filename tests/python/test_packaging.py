@@ -13,9 +13,11 @@
   it produces; the installed launch files run with our launcher from the install tree.
 
 Environment: HOPPY_BIN_DIR (our binaries, default target/release); HOPPY_COLCON_TARGET_DIR
-(the cargo target directory colcon's builds share, default $CARGO_TARGET_DIR or target/, so
-that dependencies built by `cargo build --release` are reused); HOPPY_COLCON_PACKAGES=all to
-build every ament_cargo package instead of hoppy_description + hoppy_controller_node.
+(the cargo target directory colcon's builds share, default hoppy_colcon/target under
+$CARGO_TARGET_DIR or target/: its own, so that the build from the scratch copy neither
+replaces the binaries the other tests run nor depends on what they left there);
+HOPPY_COLCON_PACKAGES=all to build every ament_cargo package instead of hoppy_description +
+hoppy_controller_node.
 """
 
 import json
@@ -403,8 +405,8 @@ def copy_repository(dest: Path):
 def colcon_install():
     colcon, env = colcon_tools()
     target_root = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
-    cargo_target = Path(os.environ.get("HOPPY_COLCON_TARGET_DIR", target_root))
     scratch = target_root / "hoppy_colcon"
+    cargo_target = Path(os.environ.get("HOPPY_COLCON_TARGET_DIR", scratch / "target"))
     ws = scratch / "ws"
     shutil.rmtree(ws, ignore_errors=True)
     ws.mkdir(parents=True)
@@ -416,7 +418,7 @@ def colcon_install():
     else:
         selected = ["hoppy_description", "hoppy_controller_node"]
     # colcon gives each package `--target-dir build/<pkg>`: point them all at one cargo target
-    # directory, so dependencies are compiled once (and reused from `cargo build --release`).
+    # directory, so dependencies are compiled once.
     (ws / "build").mkdir()
     (ws / "build" / "COLCON_IGNORE").touch()  # do not crawl into the cargo target directory
     cargo_target.mkdir(parents=True, exist_ok=True)
@@ -432,7 +434,10 @@ def colcon_install():
     out = subprocess.run(cmd, cwd=ws, env=env, capture_output=True, text=True)
     took = time.monotonic() - t0
     print(f"\ncolcon build of {', '.join(selected)}: {took:.1f} s (cargo target {cargo_target})")
-    assert out.returncode == 0, out.stdout[-4000:] + out.stderr[-4000:]
+    if out.returncode != 0:
+        free = shutil.disk_usage(cargo_target).free / 2**30
+        pytest.fail(f"colcon build failed ({free:.1f} GiB free where cargo builds):\n"
+                    + out.stdout[-6000:] + "\n--- stderr:\n" + out.stderr[-6000:])
     return ws / "install", selected
 
 
