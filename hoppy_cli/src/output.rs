@@ -40,6 +40,10 @@ pub struct Summary {
     pub mean_apex_hip_height_m: f64,
     /// Electrical energy drawn per completed hop (J).
     pub electrical_energy_per_hop_j: f64,
+    /// Lowest height of the hip axis over the run (m). The simulator has contact at the toe
+    /// only, so a folded leg lets the hip sink through the floor (below 0) where the real
+    /// robot's body would be lying on the ground: such a run is not physical from then on.
+    pub lowest_hip_height_m: f64,
     /// Wall-clock time (s).
     pub wall_time_s: f64,
     /// Simulated time over wall time.
@@ -125,6 +129,7 @@ impl Summary {
             sim_time_s,
             mean_speed_mps,
             steady_speed_mps: f64::NAN,
+            lowest_hip_height_m: f64::NAN,
             mean_stance_s: mean(hops.iter().filter_map(|h| h.stance_s)),
             mean_apex_hip_height_m: mean(hops.iter().skip(1).map(|h| h.apex_hip_height_m)),
             electrical_energy_per_hop_j,
@@ -151,6 +156,18 @@ impl Summary {
             wall_time_s,
         )
     }
+}
+
+/// A warning for a run whose hip went below the floor (see [`Summary::lowest_hip_height_m`]).
+pub fn below_floor_warning(summary: &Summary) -> Option<String> {
+    let z = summary.lowest_hip_height_m;
+    (z < 0.0).then(|| {
+        format!(
+            "hoppy: warning: the hip axis went {:.3} m below the floor (the robot fell; the \
+             simulator has contact at the toe only, so what follows is not physical)",
+            -z
+        )
+    })
 }
 
 /// Writes the hop table and summary.
@@ -246,6 +263,7 @@ pub fn write_hops(
                 "energy per hop      {} J electrical",
                 num(s.electrical_energy_per_hop_j)
             )?;
+            writeln!(out, "lowest hip height   {} m", num(s.lowest_hip_height_m))?;
             if let Some(l) = &s.closed_loop {
                 writeln!(out, "{}", l.describe())?;
             }

@@ -216,6 +216,7 @@ struct SimStatus {
     sim_time_s: f64,
     distance_m: f64,
     electrical_energy_j: Option<f64>,
+    lowest_hip_height_m: Option<f64>,
     finished: bool,
     steps: u64,
     missed: u64,
@@ -239,6 +240,7 @@ impl SimStatus {
             sim_time_s: get("sim_time_s")?.parse().ok()?,
             distance_m: get("distance_m")?.parse().ok()?,
             electrical_energy_j: get("electrical_energy_j").and_then(|v| v.parse().ok()),
+            lowest_hip_height_m: get("lowest_hip_height_m").and_then(|v| v.parse().ok()),
             finished: get("finished") == Some("true"),
             steps: count("steps"),
             missed: count("missed_commands"),
@@ -573,10 +575,16 @@ pub fn run(args: RunArgs) -> Result<()> {
     let energy = status.and_then(|s| s.electrical_energy_j).unwrap_or(energy);
     let mut summary = Summary::from_table(&table, sim_time, mean_speed, energy / n, wall_s);
     summary.steady_speed_mps = output::steady_speed(&liftoffs);
+    summary.lowest_hip_height_m = status
+        .and_then(|s| s.lowest_hip_height_m)
+        .unwrap_or(f64::NAN);
     summary.closed_loop = status.map(|s| s.loop_health(stepping == "realtime"));
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     output::write_hops(&mut out, args.format, &table, &summary)?;
+    if let Some(w) = output::below_floor_warning(&summary) {
+        eprintln!("{w}");
+    }
     if let Some((dir, count)) = recorded {
         eprintln!(
             "hoppy run: recorded {count} messages into {}",

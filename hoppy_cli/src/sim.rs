@@ -339,7 +339,7 @@ pub fn run(args: SimArgs) -> Result<()> {
         None => &mut no_traj,
     };
     let wall = Instant::now();
-    let (hops, final_state) = match args.controller {
+    let (hops, final_state, lowest_hip) = match args.controller {
         ControllerKind::Reference => {
             if args.speed.is_some() || args.controller_params.is_some() {
                 bail!("--speed and --controller-params apply to --controller hopping");
@@ -365,7 +365,7 @@ pub fn run(args: SimArgs) -> Result<()> {
                 &mut (&mut liftoffs, &mut (&mut progress, traj_obs)),
             );
             engine.advance(&mut state, t_end, true, &mut law, &mut observers)?;
-            (tracker.table(), state)
+            (tracker.table(), state, tracker.lowest_hip_height())
         }
         ControllerKind::Hopping => {
             let mut hp: HoppingParams = match &args.controller_params {
@@ -412,7 +412,11 @@ pub fn run(args: SimArgs) -> Result<()> {
             let mut stepper = Stepper::new(engine.clone(), sensors, period_ns)?;
             let mut observers = (&mut liftoffs, &mut (&mut progress, traj_obs));
             closed_loop::run(&mut stepper, t_end, &mut law, &mut observers)?;
-            (stepper.hop_table(), stepper.state().clone())
+            (
+                stepper.hop_table(),
+                stepper.state().clone(),
+                stepper.lowest_hip_height(),
+            )
         }
     };
     progress.finish();
@@ -425,9 +429,13 @@ pub fn run(args: SimArgs) -> Result<()> {
     }
     let mut summary = Summary::from_run(&hops, &final_state, model.boom_radius(), elapsed);
     summary.steady_speed_mps = output::steady_speed(&liftoffs.points);
+    summary.lowest_hip_height_m = lowest_hip;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     output::write_hops(&mut out, args.format, &hops, &summary)?;
+    if let Some(w) = output::below_floor_warning(&summary) {
+        eprintln!("{w}");
+    }
     if hops.len() < args.hops as usize || hops.last().is_some_and(|h| h.liftoff_s.is_none()) {
         eprintln!(
             "hoppy: note: the run ended at t = {:.3} s after {} completed hops (asked for {})",

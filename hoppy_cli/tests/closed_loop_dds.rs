@@ -63,6 +63,32 @@ fn lockstep_over_dds_matches_the_in_process_loop() {
     }
 }
 
+#[test]
+fn over_dds_the_lowest_hip_height_is_the_in_process_one() {
+    let lowest = |args: &[&str]| -> f64 {
+        let doc: serde_json::Value = serde_json::from_str(&hoppy(13, args)).expect("JSON summary");
+        doc["summary"]["lowest_hip_height_m"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("no lowest hip height in {doc}"))
+    };
+    let over_dds = lowest(&["run", "--hops", "6", "--format", "json", "--timeout", "120"]);
+    let in_process = lowest(&[
+        "sim",
+        "--controller",
+        "hopping",
+        "--hops",
+        "6",
+        "--format",
+        "json",
+    ]);
+    // The simulator's /diagnostics give it to 1e-9 m.
+    assert!(
+        (over_dds - in_process).abs() < 2e-9,
+        "{over_dds} over DDS, {in_process} in process"
+    );
+    assert!(over_dds > 0.1, "{over_dds}");
+}
+
 /// Steady speed (second half of the hops, from the simulator's `/hop_summary`) of a 10 s
 /// `hoppy run` from rest, with its hop count; asserts that no step went without its command.
 fn steady_speed_over_dds(mode: &str, v: f64, extra: &[&str]) -> (f64, u64) {

@@ -66,6 +66,7 @@ pub struct HopTracker {
     /// search; whole steps use the integrator's stage evaluations).
     pub grf_samples: usize,
     apex: f64,
+    lowest_hip: f64,
     current: Option<HopRecord>,
     /// Completed and in-progress hops, in order.
     pub hops: Vec<HopRecord>,
@@ -79,6 +80,7 @@ impl HopTracker {
             boom_radius: model.boom_radius(),
             grf_samples: 3,
             apex: hip.z,
+            lowest_hip: hip.z,
             current: None,
             hops: Vec::new(),
         }
@@ -91,6 +93,14 @@ impl HopTracker {
             t.push(c);
         }
         t
+    }
+
+    /// The lowest height of the hip axis (frame 2 origin, world z) since the start, in m. The
+    /// simulator has contact at the toe only: a folded leg lets the hip sink to the floor and
+    /// through it, where the real robot's body would rest on the ground, so a low value says
+    /// that the robot fell.
+    pub fn lowest_hip_height(&self) -> f64 {
+        self.lowest_hip
     }
 }
 
@@ -106,19 +116,27 @@ impl Observer for HopObserver<'_> {
     fn on_step(&mut self, view: &mut StepView<'_>) {
         let t0 = view.step.t0;
         let t1 = view.t_stop;
+        let model = self.model;
+        let step = view.step;
+        let at = |t: f64| {
+            let y = step.eval(t);
+            let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
+            let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
+            model.hip_height_and_rate(&q, &dq)
+        };
+        let (z0, v0) = at(t0);
+        let (z1, v1) = at(t1);
+        let mut lowest = self.tracker.lowest_hip.min(z0).min(z1);
+        // An interior minimum: the hip's vertical rate rises through zero.
+        if v0 < 0.0 && v1 > 0.0 {
+            if let Some(tm) = first_falling_crossing(|t| -at(t).1, t0, t1, -v0, 2, 1e-9) {
+                lowest = lowest.min(at(tm).0);
+            }
+        }
+        self.tracker.lowest_hip = lowest;
         match view.phase {
             Phase::Flight => {
-                let tr = &*self.tracker;
-                let model = self.model;
-                let at = |t: f64| {
-                    let y = view.step.eval(t);
-                    let q: Vector4<f64> = y.fixed_rows::<4>(0).into_owned();
-                    let dq: Vector4<f64> = y.fixed_rows::<4>(4).into_owned();
-                    model.hip_height_and_rate(&q, &dq)
-                };
-                let (z0, v0) = at(t0);
-                let (z1, _) = at(t1);
-                let mut apex = tr.apex.max(z0).max(z1);
+                let mut apex = self.tracker.apex.max(z0).max(z1);
                 // An interior maximum: the hip's vertical rate falls through zero.
                 if v0 > 0.0 {
                     if let Some(ta) = first_falling_crossing(|t| at(t).1, t0, t1, v0, 2, 1e-12) {

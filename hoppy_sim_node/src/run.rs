@@ -24,6 +24,8 @@ pub struct RunResult {
     pub stop: StopReason,
     /// Integrator work.
     pub stats: Stats,
+    /// The lowest hip axis height of the run (m); see [`HopTracker::lowest_hip_height`].
+    pub lowest_hip_height_m: f64,
 }
 
 /// Runs the engine's scenario with a control law evaluated at every evaluation of the dynamics
@@ -52,6 +54,7 @@ where
     let events = rec.events;
     Ok(RunResult {
         hops: tracker.table(),
+        lowest_hip_height_m: tracker.lowest_hip_height(),
         events,
         final_state: state,
         stop,

@@ -113,6 +113,12 @@ impl Stepper {
         self.tracker.table()
     }
 
+    /// The lowest hip axis height since the start or the last reset (m); see
+    /// [`HopTracker::lowest_hip_height`].
+    pub fn lowest_hip_height(&self) -> f64 {
+        self.tracker.lowest_hip_height()
+    }
+
     /// Hops counted by the sensed contact (touchdowns seen by the sensor).
     pub fn sensed_hops(&self) -> u32 {
         self.sensed_hops

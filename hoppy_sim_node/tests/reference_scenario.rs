@@ -189,3 +189,46 @@ fn physical_mode_hops_too() {
     assert_eq!(r.hops.len(), 6);
     assert!(r.hops.iter().all(|h| h.liftoff_s.is_some()));
 }
+
+/// The lowest hip height of every accepted step, sampled densely (31 points per step).
+struct HipSampler {
+    model: std::sync::Arc<hoppy_description::HoppyModel>,
+    lowest: f64,
+}
+
+impl Observer for HipSampler {
+    fn on_step(&mut self, view: &mut StepView<'_>) {
+        let (t0, t1) = (view.step.t0, view.t_stop);
+        for i in 0..=30 {
+            let y = view.step.eval(t0 + (t1 - t0) * i as f64 / 30.0);
+            let q = y.fixed_rows::<4>(0).into_owned();
+            self.lowest = self.lowest.min(self.model.hip_position(&q).z);
+        }
+    }
+    fn on_event(&mut self, _: &Event, _: &SimState) {}
+}
+
+#[test]
+fn the_lowest_hip_height_is_the_trajectorys_minimum() {
+    let mut sampler = HipSampler {
+        model: common::model(),
+        lowest: f64::INFINITY,
+    };
+    let r = common::run_reference(SimParams::default(), Scenario::default(), &mut sampler);
+    // The tracker finds the bottom of each stance exactly: never above the samples' minimum,
+    // and not far below it (the samples are close together).
+    assert!(
+        r.lowest_hip_height_m <= sampler.lowest + 1e-12,
+        "{} above the sampled {}",
+        r.lowest_hip_height_m,
+        sampler.lowest
+    );
+    assert!(
+        r.lowest_hip_height_m > sampler.lowest - 1e-5,
+        "{} far below the sampled {}",
+        r.lowest_hip_height_m,
+        sampler.lowest
+    );
+    // A hopping robot keeps its hip well above the floor.
+    assert!(r.lowest_hip_height_m > 0.1, "{}", r.lowest_hip_height_m);
+}
