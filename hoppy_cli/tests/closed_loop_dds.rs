@@ -142,3 +142,83 @@ fn over_dds_it_tracks_commanded_speeds_in_both_modes() {
         );
     }
 }
+
+/// Realtime holds the robot at its start pose until the controller's first command, so a
+/// realtime run starts as the lockstep one does, whatever the discovery took. Before, the
+/// unpowered robot had landed by the time the controller ran (first touchdown 48.2 ms against
+/// 36.7 ms, a stance of 0.14 s against 0.09 s).
+#[test]
+fn a_realtime_run_starts_as_a_lockstep_one() {
+    let first_hop = |stepping: &str| -> Vec<f64> {
+        let csv = hoppy(
+            14,
+            &[
+                "run",
+                "--hops",
+                "2",
+                "--stepping",
+                stepping,
+                "--format",
+                "csv",
+                "--timeout",
+                "120",
+            ],
+        );
+        rows(&csv).into_iter().next().expect("a first hop")
+    };
+    let lockstep = first_hop("lockstep");
+    let realtime = first_hop("realtime");
+    // Late commands on a loaded machine may move it a little; an unpowered start by 11 ms.
+    assert!(
+        (realtime[1] - lockstep[1]).abs() < 0.003,
+        "first touchdown {} s in realtime, {} s in lockstep",
+        realtime[1],
+        lockstep[1]
+    );
+    assert!(
+        (realtime[3] - lockstep[3]).abs() < 0.02,
+        "first stance {} s in realtime, {} s in lockstep",
+        realtime[3],
+        lockstep[3]
+    );
+}
+
+/// Without a controller: by default the realtime simulator waits (its 0.2 s run does not end);
+/// with `wait_for_first_command:=false` the world runs from the start and the run ends.
+#[test]
+fn without_a_controller_a_realtime_simulator_waits_unless_told_not_to() {
+    let sim = std::path::Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_sim_node");
+    let start = |extra: &[&str]| {
+        let mut c = netns_command(&sim);
+        c.env("ROS_DOMAIN_ID", "15")
+            .args([
+                "--ros-args",
+                "-p",
+                "stepping:=realtime",
+                "-p",
+                "duration:=0.2",
+            ])
+            .args(extra.iter().flat_map(|p| ["-p", p]))
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null());
+        hoppy_test_support::KillOnDrop(c.spawn().expect("hoppy_sim_node starts"))
+    };
+    let ended_within = |child: &mut hoppy_test_support::KillOnDrop, secs: f64| {
+        let t0 = std::time::Instant::now();
+        while t0.elapsed().as_secs_f64() < secs {
+            if let Some(status) = child.0.try_wait().expect("try_wait") {
+                return Some(status);
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        None
+    };
+    let mut free = start(&["wait_for_first_command:=false"]);
+    let status = ended_within(&mut free, 30.0).expect("a 0.2 s run without waiting ends");
+    assert!(status.success(), "{status}");
+    let mut held = start(&[]);
+    assert!(
+        ended_within(&mut held, 2.0).is_none(),
+        "the simulator ran 0.2 s without a command"
+    );
+}

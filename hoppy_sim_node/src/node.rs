@@ -59,6 +59,8 @@ struct Config {
     duration_ns: Option<u64>,
     tf_every: u64,
     spin_wait: Duration,
+    /// Realtime: hold the start state until the first command (lockstep always does).
+    wait_for_first_command: bool,
 }
 
 struct Io {
@@ -183,7 +185,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
             "unexpected arguments {:?}: hoppy_sim_node takes only --ros-args (parameters: mode, \
              stepping, rate, command_timeout, lockstep_timeout, seed, position_noise, force_noise, \
              contact_threshold, scenario_file, urdf_path, hops, duration, publish_tf, tf_rate, \
-             spin_wait, tap_socket)",
+             spin_wait, wait_for_first_command, tap_socket)",
             &builder.user_args()[1..]
         );
     }
@@ -221,6 +223,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         duration_ns: (p.duration > 0.0).then(|| (p.duration * 1e9).round() as u64),
         tf_every: ((p.rate / p.tf_rate).round() as u64).max(1),
         spin_wait: Duration::from_secs_f64(p.spin_wait),
+        wait_for_first_command: p.wait_for_first_command,
     };
     let mut stepper = Stepper::new(engine, sensors, cfg.period_ns)?;
 
@@ -323,6 +326,7 @@ struct NodeParams {
     publish_tf: bool,
     tf_rate: f64,
     spin_wait: f64,
+    wait_for_first_command: bool,
     tap_socket: String,
 }
 
@@ -450,6 +454,17 @@ fn declare_params(node: &Node) -> Result<NodeParams> {
             )?
             .get(),
         tf_rate: f("tf_rate", 100.0, 1.0, 10000.0, "rate of /tf (Hz)")?,
+        wait_for_first_command: node
+            .declare_param(
+                ParamDecl::new("wait_for_first_command", true)
+                    .read_only()
+                    .description(
+                        "realtime: hold the robot at its start pose and the clock at 0 until \
+                         the first /motor_voltage command, as lockstep does (false: the world \
+                         runs from the start, unpowered until commanded)",
+                    ),
+            )?
+            .get(),
         spin_wait: f(
             "spin_wait",
             0.0,
@@ -616,6 +631,32 @@ fn wait_lockstep(
     }
 }
 
+/// Waits for the first command stamped for the current step (`sample`'s), publishing the
+/// sample again every [`FIRST_COMMAND_RESEND`] (the controller may not be matched yet).
+/// `None` when a shutdown was requested.
+fn wait_first_command(
+    io: &Io,
+    model: &HoppyModel,
+    tf: &TfTree,
+    check: &mut MotorVoltageCheck,
+    stats: &mut LoopStats,
+    sample: &Sample,
+    node: &Node,
+) -> Result<Option<[f64; 2]>> {
+    let mut tries = 0u32;
+    while !node.shutdown_requested() {
+        if let Some(v) = wait_lockstep(io, check, stats, sample.t_ns, FIRST_COMMAND_RESEND, node)? {
+            return Ok(Some(v));
+        }
+        if tries % 50 == 0 {
+            tracing::info!("waiting for a controller on {}", io.commands.topic());
+        }
+        tries += 1;
+        publish_step(io, model, tf, sample)?;
+    }
+    Ok(None)
+}
+
 // The loop's whole context, passed explicitly (no hidden state).
 #[allow(clippy::too_many_arguments)]
 fn step_loop(
@@ -722,8 +763,25 @@ fn step_loop(
                 }
             }
             Stepping::Realtime => {
-                let next_tick = schedule.end_of_step(k, Instant::now());
                 let mut answered = false;
+                if cfg.wait_for_first_command && !got_first_command {
+                    // As the robot is held at its start pose until its motors are first driven
+                    // (the fake microcontroller does the same): otherwise the controller's
+                    // discovery time decides how far the unpowered robot has fallen.
+                    let held = Instant::now();
+                    let Some(v) =
+                        wait_first_command(io, model, tf, &mut check, stats, &sample, node)?
+                    else {
+                        continue; // shutdown requested
+                    };
+                    got_first_command = true;
+                    io.commands.set_spin(cfg.spin_wait);
+                    last_cmd = Some((t_ns, v));
+                    answered = true;
+                    // The wall-clock schedule starts now.
+                    schedule.shift(held.elapsed());
+                }
+                let next_tick = schedule.end_of_step(k, Instant::now());
                 loop {
                     let left = next_tick.saturating_duration_since(Instant::now());
                     if left.is_zero() {
