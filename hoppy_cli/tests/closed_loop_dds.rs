@@ -35,14 +35,14 @@ fn rows(csv: &str) -> Vec<Vec<f64>> {
         .collect()
 }
 
-#[test]
-fn lockstep_over_dds_matches_the_in_process_loop() {
+/// Six hops in `format`: over DDS in lockstep (`hoppy run`), and in process (`hoppy sim`).
+fn six_hops(domain: u32, format: &str) -> (String, String) {
     let over_dds = hoppy(
-        11,
-        &["run", "--hops", "6", "--format", "csv", "--timeout", "120"],
+        domain,
+        &["run", "--hops", "6", "--format", format, "--timeout", "120"],
     );
     let in_process = hoppy(
-        11,
+        domain,
         &[
             "sim",
             "--controller",
@@ -50,9 +50,15 @@ fn lockstep_over_dds_matches_the_in_process_loop() {
             "--hops",
             "6",
             "--format",
-            "csv",
+            format,
         ],
     );
+    (over_dds, in_process)
+}
+
+#[test]
+fn lockstep_over_dds_matches_the_in_process_loop() {
+    let (over_dds, in_process) = six_hops(11, "csv");
     assert_eq!(over_dds, in_process);
     let table = rows(&over_dds);
     assert_eq!(table.len(), 6, "{over_dds}");
@@ -65,22 +71,14 @@ fn lockstep_over_dds_matches_the_in_process_loop() {
 
 #[test]
 fn over_dds_the_lowest_hip_height_is_the_in_process_one() {
-    let lowest = |args: &[&str]| -> f64 {
-        let doc: serde_json::Value = serde_json::from_str(&hoppy(13, args)).expect("JSON summary");
+    let lowest = |json: &str| -> f64 {
+        let doc: serde_json::Value = serde_json::from_str(json).expect("JSON summary");
         doc["summary"]["lowest_hip_height_m"]
             .as_f64()
             .unwrap_or_else(|| panic!("no lowest hip height in {doc}"))
     };
-    let over_dds = lowest(&["run", "--hops", "6", "--format", "json", "--timeout", "120"]);
-    let in_process = lowest(&[
-        "sim",
-        "--controller",
-        "hopping",
-        "--hops",
-        "6",
-        "--format",
-        "json",
-    ]);
+    let (over_dds, in_process) = six_hops(13, "json");
+    let (over_dds, in_process) = (lowest(&over_dds), lowest(&in_process));
     // The simulator's /diagnostics give it to 1e-9 m.
     assert!(
         (over_dds - in_process).abs() < 2e-9,
