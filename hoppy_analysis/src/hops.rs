@@ -182,6 +182,18 @@ fn energy(data: &BagData, model: &HoppyModel, a: f64, b: f64) -> ([f64; 2], [f64
     (elec, work)
 }
 
+/// The lowest height of the hip axis over the run's `/joint_states` samples, m (NaN without
+/// finite gantry angles, e.g. a robot without gantry encoders). From a simulator with contact
+/// at the toe only, below 0 means the robot fell through the floor.
+pub fn lowest_hip_height(data: &BagData, model: &HoppyModel) -> f64 {
+    data.joints
+        .q
+        .iter()
+        .map(|q| model.hip_position(&Q::new(q[0], q[1], q[2], q[3])).z)
+        .filter(|z| z.is_finite())
+        .fold(f64::NAN, f64::min)
+}
+
 /// Measures every hop that has a liftoff.
 pub fn hops(data: &BagData, model: &HoppyModel) -> Vec<Hop> {
     let (touchdowns, liftoffs) = contact_events(data);

@@ -94,7 +94,8 @@ impl Report {
     pub fn from_data(bag: &Path, data: BagData, model: &HoppyModel) -> Self {
         let hops = hops::hops(&data, model);
         let mg = model.chain().total_mass() * model.gravity_vector().norm();
-        let summary = Summary::new(&data, &hops, model.boom_radius(), mg);
+        let lowest = hops::lowest_hip_height(&data, model);
+        let summary = Summary::new(&data, &hops, model.boom_radius(), mg, lowest);
         Self {
             bag: bag.to_owned(),
             data,

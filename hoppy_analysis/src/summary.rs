@@ -75,6 +75,8 @@ pub struct Summary {
     pub stance_s: Stat,
     /// Apex hip height over hops, m.
     pub apex_hip_height_m: Stat,
+    /// Lowest hip axis height over the run, m ([`crate::hops::lowest_hip_height`]).
+    pub lowest_hip_height_m: f64,
     /// Per-hop forward speed over complete cycles, m/s.
     pub hop_speed_mps: Stat,
     /// Electrical energy per hop cycle (both motors), J.
@@ -143,7 +145,13 @@ fn slope(points: &[(f64, f64)]) -> f64 {
 
 impl Summary {
     /// Builds the summary from the data and its hops.
-    pub fn new(data: &BagData, hops: &[Hop], radius: f64, mg: f64) -> Self {
+    pub fn new(
+        data: &BagData,
+        hops: &[Hop],
+        radius: f64,
+        mg: f64,
+        lowest_hip_height_m: f64,
+    ) -> Self {
         let t = &data.joints.t;
         let duration = match (t.first(), t.last()) {
             (Some(a), Some(b)) => b - a,
@@ -175,6 +183,7 @@ impl Summary {
             mean_speed_mps: mean_speed,
             stance_s: Stat::of(hops.iter().map(|h| h.stance_s)),
             apex_hip_height_m: Stat::of(hops.iter().map(|h| h.apex_hip_height_m)),
+            lowest_hip_height_m,
             hop_speed_mps: Stat::of(complete.iter().map(|h| h.speed_mps)),
             electrical_energy_per_hop_j: Stat::of(complete.iter().map(|h| h.electrical_energy_j())),
             cost_of_transport: if distance > 0.0 {
@@ -221,6 +230,14 @@ impl fmt::Display for Summary {
             "apex hip height       {} m",
             pm(&self.apex_hip_height_m, 4)
         )?;
+        writeln!(f, "lowest hip height     {:.4} m", self.lowest_hip_height_m)?;
+        if self.lowest_hip_height_m < 0.0 {
+            writeln!(
+                f,
+                "warning: the hip axis went below the floor (the robot fell; a simulator with \
+                 contact at the toe only lets it sink through)"
+            )?;
+        }
         writeln!(
             f,
             "electrical energy     {} J per hop",

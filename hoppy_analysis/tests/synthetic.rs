@@ -29,6 +29,12 @@ fn check_gait(gait: &SyntheticGait, name: &str) {
         .hip_position(&Q::new(0.0, -gait.pitch_amplitude, 0.0, 0.0))
         .z;
     let start_height = model.hip_position(&Q::new(0.0, 0.0, 0.0, 0.0)).z;
+    // The boom pitch is 0 in stance and lifts the hip in flight: the stance height is lowest.
+    assert!(
+        close(report.summary.lowest_hip_height_m, start_height, 1e-12),
+        "{name}: lowest hip {} vs {start_height}",
+        report.summary.lowest_hip_height_m
+    );
     for (n, h) in hops.iter().enumerate() {
         let (td, lo) = gait.hop_ms(n as u64);
         assert_eq!(h.hop as usize, n + 1);
