@@ -40,9 +40,10 @@ pub struct Summary {
     pub mean_apex_hip_height_m: f64,
     /// Electrical energy drawn per completed hop (J).
     pub electrical_energy_per_hop_j: f64,
-    /// Lowest height of the hip axis over the run (m). The simulator has contact at the toe
+    /// Lowest height of the hip axis over the run (m). Reference mode has contact at the toe
     /// only, so a folded leg lets the hip sink through the floor (below 0) where the real
     /// robot's body would be lying on the ground: such a run is not physical from then on.
+    /// Physical mode's body contact stops the hip housing at the floor.
     pub lowest_hip_height_m: f64,
     /// Wall-clock time (s).
     pub wall_time_s: f64,
@@ -163,8 +164,8 @@ pub fn below_floor_warning(summary: &Summary) -> Option<String> {
     let z = summary.lowest_hip_height_m;
     (z < 0.0).then(|| {
         format!(
-            "hoppy: warning: the hip axis went {:.3} m below the floor (the robot fell; the \
-             simulator has contact at the toe only, so what follows is not physical)",
+            "hoppy: warning: the hip axis went {:.3} m below the floor (the robot fell; \
+             reference mode has contact at the toe only, so what follows is not physical)",
             -z
         )
     })

@@ -30,9 +30,10 @@ fn a_robot_pushed_through_the_floor_is_reported() {
         .expect("a number");
     assert!(lowest > 0.1, "{lowest}");
     assert!(!err.contains("below the floor"), "{err}");
-    // 100 N down on the hip for 0.2 s folds the leg: the toe-only contact lets the hip sink
-    // through the floor, which the summary and a warning say.
-    let (doc, err) = sim(&["--kick", "1.0:0,0,-100:0.2"]);
+    // 100 N down on the hip for 0.2 s folds the leg: reference mode's toe-only contact lets
+    // the hip sink through the floor, which the summary and a warning say.
+    let push = ["--kick", "1.0:0,0,-100:0.2"];
+    let (doc, err) = sim(&push);
     let lowest = doc["summary"]["lowest_hip_height_m"]
         .as_f64()
         .expect("a number");
@@ -41,4 +42,11 @@ fn a_robot_pushed_through_the_floor_is_reported() {
         err.contains(&format!("went {:.3} m below the floor", -lowest)),
         "{err}"
     );
+    // Physical mode: the hip housing (2.5 cm below the hip axis) lands on the floor.
+    let (doc, err) = sim(&[&push[..], &["--mode", "physical"]].concat());
+    let lowest = doc["summary"]["lowest_hip_height_m"]
+        .as_f64()
+        .expect("a number");
+    assert!(lowest > 0.005 && lowest < 0.025, "{lowest}");
+    assert!(!err.contains("below the floor"), "{err}");
 }

@@ -127,6 +127,8 @@ pub struct HoppyModel {
     rotor_inertia: Matrix4<f64>,
     back_emf_damping: Matrix4<f64>,
     actuation: Matrix4x2<f64>,
+    /// How far the hip's parent link (the boom's motor housing) reaches below the hip axis, m.
+    hip_clearance: Option<f64>,
 }
 
 impl HoppyModel {
@@ -168,6 +170,18 @@ impl HoppyModel {
                 required_by: "the HOPPY model (foot contact point)".to_owned(),
             });
         }
+        // The housing the hip motor sits in: the collision shapes of the hip joint's parent
+        // link, measured down from the hip axis (at the link's zero pose).
+        let hip_clearance = robot
+            .joints
+            .iter()
+            .find(|j| j.name == JOINT_NAMES[HIP])
+            .and_then(|j| {
+                let parent = robot.links.iter().find(|l| l.name == j.parent.link)?;
+                let lowest = crate::urdf::lowest_collision_z(parent)?;
+                Some(j.origin.xyz[2] - lowest)
+            })
+            .filter(|c| *c > 0.0);
         let spec = chain_from_robot(&robot)?;
         let chain = Chain::<4>::from_spec(&spec)?;
         for (index, (found, expected)) in chain.joint_names().iter().zip(JOINT_NAMES).enumerate() {
@@ -235,7 +249,15 @@ impl HoppyModel {
             rotor_inertia,
             back_emf_damping,
             actuation,
+            hip_clearance,
         })
+    }
+
+    /// How far the hip motor housing (the collision shapes of the hip joint's parent link in
+    /// the URDF) reaches below the hip axis, m; `None` when the URDF gives no such shape. The
+    /// simulator's physical mode puts the body's ground contact there.
+    pub fn hip_clearance(&self) -> Option<f64> {
+        self.hip_clearance
     }
 
     /// The parameters (motor, spring, encoder, contact, ...).
@@ -541,5 +563,36 @@ impl HoppyModel {
             foot_in_hip: self.foot_in_hip_with_jacobian(q),
             contact,
         }
+    }
+}
+
+#[cfg(test)]
+mod hip_clearance_tests {
+    use super::*;
+
+    #[test]
+    fn the_hip_clearance_comes_from_the_housings_collision_shapes() {
+        // The packaged boom link: a 5 cm tall box centred on the hip axis (and a 1 cm boom).
+        let m = HoppyModel::packaged().unwrap();
+        assert!((m.hip_clearance().unwrap() - 0.025).abs() < 1e-12);
+        let p = || HoppyParams::packaged().unwrap();
+        // A taller housing, rotated a quarter turn about the boom: its y extent points down.
+        let taller = crate::PACKAGED_URDF.replace(
+            r#"<collision>
+      <origin xyz="0.556 0.024 0" rpy="0 0 0"/>
+      <geometry><box size="0.05 0.048 0.05"/></geometry>"#,
+            r#"<collision>
+      <origin xyz="0.556 0.024 0" rpy="1.5707963267948966 0 0"/>
+      <geometry><box size="0.05 0.048 0.05"/></geometry>"#,
+        );
+        assert_ne!(taller, crate::PACKAGED_URDF);
+        let m = HoppyModel::from_urdf_str(&taller, p()).unwrap();
+        assert!((m.hip_clearance().unwrap() - 0.024).abs() < 1e-12);
+        // Without collision shapes on the boom link: no clearance.
+        let bare = crate::PACKAGED_URDF
+            .replace("<collision>", "<!--")
+            .replace("</collision>", "-->");
+        let m = HoppyModel::from_urdf_str(&bare, p()).unwrap();
+        assert_eq!(m.hip_clearance(), None);
     }
 }

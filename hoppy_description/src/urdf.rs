@@ -183,6 +183,34 @@ fn rpy_matrix(rpy: &[f64; 3]) -> Matrix3<f64> {
     Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]).into_inner()
 }
 
+/// The lowest point (smallest z, in the link's frame) of a link's collision shapes: boxes,
+/// cylinders, capsules and spheres at any origin; meshes are not looked at. `None` without
+/// such a shape or with a non-finite value.
+pub(crate) fn lowest_collision_z(link: &urdf_rs::Link) -> Option<f64> {
+    let mut lowest: Option<f64> = None;
+    for c in &link.collision {
+        let r = rpy_matrix(&c.origin.rpy);
+        // How far each local axis reaches down: |R[2][i]| per unit of extent along it.
+        let down = |i: usize| r[(2, i)].abs();
+        let across_z = (1.0 - r[(2, 2)] * r[(2, 2)]).max(0.0).sqrt();
+        let reach = match &c.geometry {
+            urdf_rs::Geometry::Box { size } => (0..3).map(|i| down(i) * size[i] / 2.0).sum(),
+            urdf_rs::Geometry::Cylinder { radius, length } => {
+                down(2) * length / 2.0 + radius * across_z
+            }
+            urdf_rs::Geometry::Capsule { radius, length } => down(2) * length / 2.0 + radius,
+            urdf_rs::Geometry::Sphere { radius } => *radius,
+            urdf_rs::Geometry::Mesh { .. } => continue,
+        };
+        let z = c.origin.xyz[2] - reach;
+        if !z.is_finite() {
+            return None;
+        }
+        lowest = Some(lowest.map_or(z, |l: f64| l.min(z)));
+    }
+    lowest
+}
+
 fn check_finite(element: &str, what: &'static str, values: &[f64]) -> Result<(), DescriptionError> {
     match values.iter().find(|v| !v.is_finite()) {
         Some(&value) => Err(DescriptionError::NonFinite {

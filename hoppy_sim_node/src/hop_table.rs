@@ -95,10 +95,10 @@ impl HopTracker {
         t
     }
 
-    /// The lowest height of the hip axis (frame 2 origin, world z) since the start, in m. The
-    /// simulator has contact at the toe only: a folded leg lets the hip sink to the floor and
-    /// through it, where the real robot's body would rest on the ground, so a low value says
-    /// that the robot fell.
+    /// The lowest height of the hip axis (frame 2 origin, world z) since the start, in m: a
+    /// low value says that the robot fell. Reference mode has contact at the toe only, so a
+    /// folded leg lets the hip sink through the floor, where the real robot's body would rest
+    /// on the ground; physical mode's body contact stops the hip housing at the floor.
     pub fn lowest_hip_height(&self) -> f64 {
         self.lowest_hip
     }

@@ -21,7 +21,7 @@ pub mod stepper;
 
 pub use engine::{Engine, Event, Observer, StepView, StopReason};
 pub use hop_table::{HopObserver, HopRecord, HopTracker, HOP_COLUMNS};
-pub use params::{FidelityMode, Friction, SimParams};
+pub use params::{BodyContact, FidelityMode, Friction, SimParams};
 pub use plant::{ActuatorOutput, Command, Evaluation, Plant};
 pub use scenario::{Kick, Obstacle, Scenario, StopCondition, Terrain};
 pub use sensors::{Measurement, SensorModel, SensorParams};

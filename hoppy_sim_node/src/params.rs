@@ -69,6 +69,35 @@ impl Friction {
     }
 }
 
+/// The body's ground contact (physical mode only): the hip motor housing, reaching
+/// [`hoppy_description::HoppyModel::hip_clearance`] below the hip axis, pressed into the floor
+/// gets a spring-damper normal force and smoothed Coulomb friction along the ground, so a
+/// robot whose leg folds comes to rest on its body instead of sinking through the floor (the
+/// toe is the only contact of the original simulator, which reference mode keeps).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BodyContact {
+    /// Normal stiffness (N/m). Default 3e4: about 1 mm under the robot's weight. 0: off.
+    pub stiffness: f64,
+    /// Normal damping (N s/m), only while pressed in; the normal force never pulls. Default 300.
+    pub damping: f64,
+    /// Friction coefficient along the ground. Default 0.6.
+    pub friction: f64,
+    /// Sliding speed over which the friction is smoothed (m/s). Default 0.01.
+    pub smoothing: f64,
+}
+
+impl Default for BodyContact {
+    fn default() -> Self {
+        Self {
+            stiffness: 3e4,
+            damping: 300.0,
+            friction: 0.6,
+            smoothing: 0.01,
+        }
+    }
+}
+
 /// All settings of the simulation engine.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -89,6 +118,8 @@ pub struct SimParams {
     pub project_constraint: bool,
     /// Gearbox friction (physical mode only). Default off.
     pub friction: Friction,
+    /// The body's ground contact at the hip housing (physical mode only). Default on.
+    pub body_contact: BodyContact,
     /// Largest number of hybrid events (touchdown, liftoff) accepted at one instant before the
     /// engine reports chattering. Default 8.
     pub max_events_per_instant: usize,
@@ -110,6 +141,7 @@ impl Default for SimParams {
             event_samples: 4,
             project_constraint: true,
             friction: Friction::default(),
+            body_contact: BodyContact::default(),
             max_events_per_instant: 8,
             separation_acceleration: 0.01,
         }
@@ -138,6 +170,19 @@ impl SimParams {
         positive("max_step", self.max_step)?;
         positive("event_time_tol", self.event_time_tol)?;
         positive("friction.smoothing", self.friction.smoothing)?;
+        positive("body_contact.smoothing", self.body_contact.smoothing)?;
+        for (name, v) in [
+            ("body_contact.stiffness", self.body_contact.stiffness),
+            ("body_contact.damping", self.body_contact.damping),
+            ("body_contact.friction", self.body_contact.friction),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(SimError::BadParameter {
+                    name,
+                    reason: format!("must be finite and non-negative, got {v}"),
+                });
+            }
+        }
         for (name, v) in [
             ("friction.coulomb", self.friction.coulomb),
             ("friction.viscous", self.friction.viscous),

@@ -147,6 +147,26 @@ impl<'a> Plant<'a> {
         [0, 1].map(|j| -(f.coulomb[j] * (w[j] / f.smoothing).tanh() + f.viscous[j] * w[j]))
     }
 
+    /// The ground's force on the hip housing (physical mode, world frame, N): zero unless the
+    /// housing is pressed into the floor (see [`crate::params::BodyContact`]).
+    fn body_contact(&self, q: &Vector4<f64>, dq: &Vector4<f64>) -> Vector3<f64> {
+        let bc = &self.params.body_contact;
+        let clearance = match self.model.hip_clearance() {
+            Some(c) if self.params.mode == FidelityMode::Physical && bc.stiffness > 0.0 => c,
+            _ => return Vector3::zeros(),
+        };
+        let (z, vz) = self.model.hip_height_and_rate(q, dq);
+        let depth = clearance - z;
+        if depth <= 0.0 {
+            return Vector3::zeros();
+        }
+        let normal = (bc.stiffness * depth - bc.damping * vz).max(0.0);
+        let v = self.model.hip_jacobian(q) * dq;
+        let slide = (v.x * v.x + v.y * v.y + bc.smoothing * bc.smoothing).sqrt();
+        let k = -bc.friction * normal / slide;
+        Vector3::new(k * v.x, k * v.y, normal)
+    }
+
     /// Back-EMF damping (reference mode only: in physical mode it is in the motor torque).
     fn back_emf(&self) -> [f64; 2] {
         match self.params.mode {
@@ -173,6 +193,8 @@ impl<'a> Plant<'a> {
         let mut tau = spring;
         tau[2] += act.torque[0] - b[0] * w[0] + fr[0];
         tau[3] += act.torque[1] - b[1] * w[1] + fr[1];
+        // Kicks and the body's ground contact: forces on the hip, counted as external work.
+        let ext = ext + self.body_contact(q, dq);
         let mut kick_power = 0.0;
         if ext.iter().any(|f| *f != 0.0) {
             let jh = self.model.hip_jacobian(q);

@@ -7,8 +7,8 @@ use hoppy_description::StepTerms;
 use hoppy_sim_node::run::run_scenario;
 use hoppy_sim_node::state::StateVector;
 use hoppy_sim_node::{
-    Command, Engine, Event, FidelityMode, Observer, Phase, Scenario, SimParams, SimState, StepView,
-    StopCondition, StopReason,
+    BodyContact, Command, Engine, Event, FidelityMode, Observer, Phase, Scenario, SimParams,
+    SimState, StepView, StopCondition, StopReason,
 };
 use nalgebra::Vector4;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_3};
@@ -146,7 +146,8 @@ fn events_inside_one_long_step_are_all_found_in_order() {
 fn a_stance_that_never_lifts_off_stays_one_stance_on_the_ground() {
     // No motor torque: the robot lands and sinks onto its spring; nothing
     // pushes it off again. The run must end at its duration, in one stance, without
-    // chattering and with the toe held on the ground.
+    // chattering and with the toe held on the ground. (Toe contact only: in physical mode
+    // the body's contact would take the robot's weight off the toe, see the next test.)
     for mode in [FidelityMode::Reference, FidelityMode::Physical] {
         let scenario = Scenario {
             stop: StopCondition {
@@ -157,6 +158,10 @@ fn a_stance_that_never_lifts_off_stays_one_stance_on_the_ground() {
         };
         let params = SimParams {
             mode,
+            body_contact: BodyContact {
+                stiffness: 0.0,
+                ..BodyContact::default()
+            },
             ..SimParams::default()
         };
         let mut engine = Engine::new(common::model(), params, scenario).expect("engine");
@@ -175,6 +180,82 @@ fn a_stance_that_never_lifts_off_stays_one_stance_on_the_ground() {
         assert_eq!(r.hops.len(), 1);
         assert!(r.hops[0].liftoff_s.is_none());
     }
+}
+
+/// The lowest hip axis height of a run, and where the run ended.
+struct LowestHip {
+    model: std::sync::Arc<hoppy_description::HoppyModel>,
+    lowest: f64,
+}
+
+impl Observer for LowestHip {
+    fn on_step(&mut self, view: &mut StepView<'_>) {
+        let y = view.step.eval(view.t_stop);
+        let q = y.fixed_rows::<4>(0).into_owned();
+        self.lowest = self.lowest.min(self.model.hip_position(&q).z);
+    }
+    fn on_event(&mut self, _: &Event, _: &SimState) {}
+}
+
+#[test]
+fn an_unpowered_robot_comes_to_rest_on_its_hip_housing_in_physical_mode() {
+    // The leg folds under the unpowered robot. With the toe as the only contact the hip
+    // sinks below the floor; with the body's contact (physical mode) the housing, which
+    // reaches the model's hip clearance below the hip axis, stops it at the floor.
+    let model = common::model();
+    let clearance = model
+        .hip_clearance()
+        .expect("the packaged URDF has a housing");
+    let run = |body_contact: BodyContact| {
+        let scenario = Scenario {
+            stop: StopCondition {
+                hops: None,
+                duration: Some(3.0),
+            },
+            ..Scenario::default()
+        };
+        let params = SimParams {
+            mode: FidelityMode::Physical,
+            body_contact,
+            ..SimParams::default()
+        };
+        let mut engine = Engine::new(model.clone(), params, scenario).expect("engine");
+        let mut probe = LowestHip {
+            model: model.clone(),
+            lowest: f64::INFINITY,
+        };
+        let r = run_scenario(&mut engine, &mut zero_torque, &mut probe).expect("run");
+        let q = r.final_state.q();
+        let dq = r.final_state.dq();
+        (
+            probe.lowest,
+            model.hip_height_and_rate(&q, &dq),
+            r.lowest_hip_height_m,
+        )
+    };
+    let toe_only = run(BodyContact {
+        stiffness: 0.0,
+        ..BodyContact::default()
+    });
+    assert!(
+        toe_only.0 < 0.0,
+        "toe only: the hip came down to {}",
+        toe_only.0
+    );
+    let (lowest, (z_end, vz_end), tracked) = run(BodyContact::default());
+    // Pressed in by a few mm at most (3e4 N/m under the robot's weight), and at rest there.
+    assert!(
+        lowest > clearance - 0.005 && lowest < clearance,
+        "lowest hip {lowest} with a clearance of {clearance}"
+    );
+    assert!(
+        (z_end - clearance).abs() < 0.003 && vz_end.abs() < 1e-3,
+        "at the end: hip at {z_end} m, moving at {vz_end} m/s"
+    );
+    assert!(
+        (tracked - lowest).abs() < 1e-3,
+        "tracked {tracked}, sampled {lowest}"
+    );
 }
 
 #[test]

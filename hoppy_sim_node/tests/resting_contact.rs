@@ -4,16 +4,12 @@
 mod common;
 
 use hoppy_sim_node::{
-    Command, Engine, FidelityMode, Scenario, SensorModel, SensorParams, SimParams, SimState,
-    Stepper,
+    BodyContact, Command, Engine, FidelityMode, Scenario, SensorModel, SensorParams, SimParams,
+    SimState, Stepper,
 };
 
-fn stepper(mode: FidelityMode) -> Stepper {
+fn stepper_with(params: SimParams) -> Stepper {
     let model = common::model();
-    let params = SimParams {
-        mode,
-        ..SimParams::default()
-    };
     let engine = Engine::new(model.clone(), params, Scenario::default()).expect("engine");
     let sensors = SensorModel::new(&model, SensorParams::default(), 1e-3).expect("sensors");
     Stepper::new(engine, sensors, 1_000_000).expect("stepper")
@@ -21,8 +17,17 @@ fn stepper(mode: FidelityMode) -> Stepper {
 
 #[test]
 fn an_unpowered_robot_lands_and_stays_on_the_ground() {
+    // The toe is the only contact here: with the body's contact (physical mode's default)
+    // the housing takes the weight of the folded robot off the toe (issue3_edge_cases.rs).
     for mode in [FidelityMode::Reference, FidelityMode::Physical] {
-        let mut s = stepper(mode);
+        let mut s = stepper_with(SimParams {
+            mode,
+            body_contact: BodyContact {
+                stiffness: 0.0,
+                ..BodyContact::default()
+            },
+            ..SimParams::default()
+        });
         for k in 0..3000 {
             if let Err(e) = s.step(Command::ZERO) {
                 panic!("{mode:?}: period {k}: {e}");
