@@ -779,6 +779,10 @@ fn step_loop(
                     last_cmd = Some((t_ns, v));
                     answered = true;
                     // The wall-clock schedule starts now.
+                    tracing::info!(
+                        held_ms = held.elapsed().as_secs_f64() * 1e3,
+                        "first command: the realtime clock starts"
+                    );
                     schedule.shift(held.elapsed());
                 }
                 let next_tick = schedule.end_of_step(k, Instant::now());
