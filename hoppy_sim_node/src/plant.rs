@@ -156,7 +156,8 @@ impl<'a> Plant<'a> {
             _ => return Vector3::zeros(),
         };
         let (z, vz) = self.model.hip_height_and_rate(q, dq);
-        let depth = clearance - z;
+        // The flat floor the toe lands on (scenario obstacles are not looked at).
+        let depth = clearance - (z - self.model.params().contact.ground_height);
         if depth <= 0.0 {
             return Vector3::zeros();
         }
