@@ -724,28 +724,19 @@ fn step_loop(
 
         let volts = match cfg.stepping {
             Stepping::Lockstep => {
-                let mut v = None;
-                let mut tries = 0u32;
-                while v.is_none() && !node.shutdown_requested() {
-                    let timeout = if got_first_command {
-                        cfg.lockstep_timeout
-                    } else {
-                        FIRST_COMMAND_RESEND
-                    };
-                    v = wait_lockstep(io, &mut check, stats, t_ns, timeout, node)?;
-                    if v.is_some() {
-                        break;
+                let v = if got_first_command {
+                    // The reply may have been lost: resend once, then zero volts.
+                    let timeout = cfg.lockstep_timeout;
+                    let mut v = wait_lockstep(io, &mut check, stats, t_ns, timeout, node)?;
+                    if v.is_none() && !node.shutdown_requested() {
+                        publish_step(io, model, tf, &sample)?;
+                        v = wait_lockstep(io, &mut check, stats, t_ns, timeout, node)?;
                     }
-                    tries += 1;
-                    if got_first_command && tries >= 2 {
-                        break;
-                    }
-                    if !got_first_command && tries % 50 == 1 {
-                        tracing::info!("waiting for a controller on {}", io.commands.topic());
-                    }
-                    // The reply may have been lost, or the controller not matched yet: resend.
-                    publish_step(io, model, tf, &sample)?;
-                }
+                    v
+                } else {
+                    // The controller may not be matched yet.
+                    wait_first_command(io, model, tf, &mut check, stats, &sample, node)?
+                };
                 match v {
                     Some(v) => {
                         if !got_first_command {
