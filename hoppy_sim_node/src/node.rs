@@ -978,8 +978,8 @@ fn publish_diagnostics(
                     "electrical_energy_j",
                     format!("{:.9}", stepper.state().energy().electrical),
                 ),
-                // A hip near or below the floor: the robot fell (toe contact only, see
-                // HopTracker::lowest_hip_height).
+                // A hip near the floor (or, in reference mode, below it): the robot fell,
+                // see HopTracker::lowest_hip_height.
                 kv(
                     "lowest_hip_height_m",
                     format!("{:.9}", stepper.lowest_hip_height()),
