@@ -35,6 +35,7 @@
     <choice value="lockstep"/>
     <choice value="realtime"/>
   </arg>
+  <arg name="spin_wait" default="auto" description="sim and controller: busy-poll (yielding) for the other node's reply up to this long before blocking (s); auto: 0.0003 in lockstep with the simulator (about twice the loop rate on a VM), else 0"/>
   <!-- Robot only. -->
   <arg name="port" default="/dev/ttyACM0" description="hardware: serial port of the microcontroller"/>
   <arg name="fake_mcu" default="false" description="hardware: start a simulated microcontroller (hoppy fake-mcu) on a pseudo-terminal linked at `port`"/>
@@ -43,6 +44,11 @@
        argument of $(equals) compares as the text "[]", so comparing with an empty quoted
        string is never true. -->
   <set_parameters_from_file filename="$(var params_file)" unless="$(equals x$(var params_file) x)"/>
+
+  <let name="spin_wait_s" value="$(var spin_wait)"/>
+  <let name="spin_wait_s" value="0.0" if="$(equals $(var spin_wait) auto)"/>
+  <let name="spin_wait_s" value="0.0003"
+       if="$(and $(equals $(var spin_wait) auto) $(equals $(var source)-$(var stepping) sim-lockstep))"/>
 
   <!-- The recorder takes the 1 kHz topics through the source's recording tap (a Unix socket;
        the simulator or driver connects when the recorder listens) instead of being one more
@@ -64,6 +70,7 @@
     <param name="hops" value="$(var hops)" type="int"/>
     <param name="duration" value="$(var duration)" type="float"/>
     <param name="tap_socket" value="$(var record_tap)" type="str"/>
+    <param name="spin_wait" value="$(var spin_wait_s)" type="float"/>
   </node>
 
   <executable cmd="$(exec-in-pkg hoppy hoppy_cli) fake-mcu --link $(var port)" name="hoppy_fake_mcu" output="screen" on_exit="shutdown"
@@ -77,5 +84,6 @@
   <node pkg="hoppy_controller_node" exec="hoppy_controller_node" name="hoppy_controller" output="screen" on_exit="shutdown">
     <param name="speed" value="$(var speed)" type="float"/>
     <param name="use_sim_time" value="$(var use_sim_time)" type="bool"/>
+    <param name="spin_wait" value="$(var spin_wait_s)" type="float"/>
   </node>
 </launch>

@@ -67,10 +67,33 @@ pub struct RunArgs {
     /// Extra `--ros-args` parameters for the simulator, `name:=value` (repeatable).
     #[arg(long = "sim-param", value_name = "NAME:=VALUE")]
     pub sim_params: Vec<String>,
+    /// Busy-poll (yielding the core between looks) for the other node's reply up to this long
+    /// before blocking, in the simulator and the controller (s, 0 to 0.1; the nodes'
+    /// `spin_wait`). Default 0.0003 in lockstep, 0 in realtime.
+    #[arg(long, value_name = "SECONDS")]
+    pub spin_wait: Option<f64>,
     /// Do not start a controller: use one started elsewhere (e.g. `hoppy_controller_node` on
     /// another host, both with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`).
     #[arg(long, conflicts_with_all = ["controller_params", "controller_params_file"])]
     pub external_controller: bool,
+}
+
+/// How long the nodes poll for a lockstep reply before blocking, by default. A lockstep step
+/// waits for a reply that takes 50-150 µs; blocking for it lets this VM's idle vCPU halt, and
+/// waking a halted vCPU costs more than the reply itself: measured (LOOP.md) 5.2x real time
+/// blocking, 12.9-14.8x polling in both nodes. 0.3 ms covers the reply with margin; in
+/// realtime the next sample is a whole period away, so polling would only burn the core.
+pub const LOCKSTEP_SPIN_WAIT: f64 = 0.0003;
+
+/// The nodes' `spin_wait`: the user's, checked against the nodes' range, or the default for
+/// the stepping.
+pub fn spin_wait(requested: Option<f64>, stepping: &str) -> Result<f64> {
+    match requested {
+        Some(s) if s.is_finite() && (0.0..=0.1).contains(&s) => Ok(s),
+        Some(s) => bail!("--spin-wait must be between 0 and 0.1 s, got {s}"),
+        None if stepping == "lockstep" => Ok(LOCKSTEP_SPIN_WAIT),
+        None => Ok(0.0),
+    }
 }
 
 /// Where the node executables are: `HOPPY_BIN_DIR`, or next to this binary.
@@ -333,6 +356,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         .stepping
         .clone()
         .unwrap_or_else(|| if args.view { "realtime" } else { "lockstep" }.to_string());
+    let spin_wait = spin_wait(args.spin_wait, &stepping)?;
     if hops == Some(0) && !args.view {
         bail!("--hops must be at least 1");
     }
@@ -412,12 +436,16 @@ pub fn run(args: RunArgs) -> Result<()> {
         format!("stepping:={stepping}"),
         format!("hops:={}", hops.unwrap_or(0)),
         format!("duration:={}", args.duration.unwrap_or(0.0)),
+        format!("spin_wait:={spin_wait}"),
     ];
     if let Some(socket) = &tap_socket {
         sim_params.push(format!("tap_socket:={}", socket.display()));
     }
     sim_params.extend(args.sim_params.iter().cloned());
-    let mut ctrl_params = vec![format!("speed:={}", args.speed)];
+    let mut ctrl_params = vec![
+        format!("speed:={}", args.speed),
+        format!("spin_wait:={spin_wait}"),
+    ];
     ctrl_params.extend(args.controller_params.iter().cloned());
     if let Some(f) = &args.controller_params_file {
         // Checked here, so a bad file is our error, not a controller that will not start.
@@ -630,5 +658,17 @@ mod tests {
         assert_eq!(lo.len(), 6);
         assert!((lo[5].1 - 0.8).abs() < 1e-3, "{lo:?}");
         assert!((output::steady_speed(&lo) - 1.0).abs() < 0.01, "{lo:?}");
+    }
+
+    #[test]
+    fn spin_wait_defaults_by_stepping_and_refuses_what_the_nodes_would() {
+        assert_eq!(spin_wait(None, "lockstep").unwrap(), LOCKSTEP_SPIN_WAIT);
+        assert_eq!(spin_wait(None, "realtime").unwrap(), 0.0);
+        assert_eq!(spin_wait(Some(0.0), "lockstep").unwrap(), 0.0);
+        assert_eq!(spin_wait(Some(0.002), "realtime").unwrap(), 0.002);
+        for bad in [-1e-6, 0.2, f64::NAN, f64::INFINITY] {
+            let e = spin_wait(Some(bad), "lockstep").unwrap_err().to_string();
+            assert!(e.contains("--spin-wait"), "{e}");
+        }
     }
 }

@@ -59,6 +59,14 @@ fn run() -> Result<()> {
                  contact is used (s, wall clock)",
             ),
     )?;
+    let spin_wait = node.declare_param(
+        ParamDecl::new("spin_wait", 0.0)
+            .range(0.0, 0.1, 0.0)
+            .description(
+                "busy-poll (yielding) for the next joint state up to this long before blocking: \
+                 less latency for up to this much CPU per sample (s, wall clock; 0: block at once)",
+            ),
+    )?;
     let model = Arc::new(HoppyModel::packaged().context("the packaged model")?);
     let mut ctrl =
         HoppingController::new(model, params.current()).context("controller parameters")?;
@@ -120,6 +128,7 @@ fn run() -> Result<()> {
             let d = adapter::diagnostics(clock.now(), last_out.as_ref(), ctrl.params(), &counters);
             diag_pub.publish(d)?;
         }
+        joints.set_spin(Duration::from_secs_f64(spin_wait.get()));
         let js = match pending.take() {
             Some(js) => js,
             None => match joints.wait(Duration::from_millis(20))? {

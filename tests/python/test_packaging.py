@@ -238,6 +238,39 @@ def test_param_values_typed_for_the_nodes():
     assert "    hops: 5\n" in contents and "    mode: 'reference'\n" in contents
 
 
+def _spin_waits(plan):
+    """spin_wait as each node gets it (from its parameter files), by package."""
+    files = {f["path"]: f["contents"] for f in plan["files"]}
+    out = {}
+    for p in plan["processes"]:
+        if p["node"]:
+            contents = "".join(files[a] for a in p["argv"] if a in files)
+            m = re.findall(r"^    spin_wait: (.*)$", contents, re.M)
+            out[p["node"]["package"]] = m[-1] if m else None
+    return out
+
+
+@pytest.mark.parametrize(
+    "target,args,expected",
+    [
+        ("sim", [], "0.0003"),
+        ("sim", ["stepping:=realtime"], "0.0"),
+        ("sim", ["spin_wait:=0.001"], "0.001"),
+        ("sim", ["stepping:=realtime", "spin_wait:=0"], "0.0"),
+        ("hardware", [], "0.0"),
+    ],
+)
+def test_spin_wait_auto_polls_only_for_a_lockstep_simulation(target, args, expected):
+    got = _spin_waits(dry_run(target, *args))
+    source = "hoppy_driver_node" if target == "hardware" else "hoppy_sim_node"
+    want = {"hoppy_controller_node": expected}
+    if source == "hoppy_sim_node":
+        want[source] = expected
+    else:
+        want[source] = None  # the driver has no spin_wait
+    assert got == want, got
+
+
 def test_bad_arguments_are_rejected_with_the_name():
     exe = hoppy()
     out = subprocess.run([exe, "launch", "sim", "mode:=fast", "--dry-run"], capture_output=True, text=True)
