@@ -1,6 +1,7 @@
 //! Round-trip latency bench: a 1 kHz ping-pong of a 4-joint `JointState` between two of our
-//! processes, next to a raw UDP ping-pong, Cyclone DDS's own `ddsperf` and our node against a
-//! Python cyclonedds pong, all measured in the same run. Run inside the network namespace:
+//! processes (blocking, and both polling), next to a raw UDP ping-pong, Cyclone DDS's own
+//! `ddsperf` and our node against a Python cyclonedds pong, all measured in the same run. Run
+//! inside the network namespace:
 //!
 //! ```sh
 //! scripts/netns target/release/examples/ping_pong bench --count 5000
@@ -42,6 +43,9 @@ enum Cmd {
         /// Best-effort instead of reliable.
         #[arg(long)]
         best_effort: bool,
+        /// Busy-poll for the next ping this many microseconds before blocking.
+        #[arg(long, default_value_t = 0)]
+        spin_us: u64,
     },
     /// Raw UDP ping.
     UdpPing(PingArgs),
@@ -81,6 +85,8 @@ fn profile(best_effort: bool) -> hoppy_ros::QosProfile {
 }
 
 const UDP_PORT: u16 = 47_811;
+/// Longer than the 1 ms ping period, so a polling pong never blocks.
+const POLLING_SPIN_US: u64 = 1500;
 
 const CYCLONE_LOOPBACK: &str = "<CycloneDDS><Domain id=\"any\"><General><Interfaces>\
     <NetworkInterface name=\"lo\"/></Interfaces><AllowMulticast>false</AllowMulticast>\
@@ -285,9 +291,10 @@ fn print_thread_cpu(before: &[(u64, String, u64)], after: &[(u64, String, u64)],
     }
 }
 
-fn dds_pong(duration: f64, best_effort: bool) -> anyhow::Result<()> {
+fn dds_pong(duration: f64, best_effort: bool, spin_us: u64) -> anyhow::Result<()> {
     let mut node = NodeBuilder::new("hoppy_pong").logging(false).build()?;
     let ping = node.subscription::<JointState>("/ping", profile(best_effort))?;
+    ping.set_spin(Duration::from_micros(spin_us));
     let pong = node.publisher::<JointState>("/pong", profile(best_effort))?;
     println!("READY");
     let end = Instant::now() + Duration::from_secs_f64(duration);
@@ -492,6 +499,30 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
     println!("{}", ours.line("hoppy_ros"));
     rows.push(("hoppy_ros <-> hoppy_ros (RustDDS)".into(), ours.clone()));
 
+    // Both ends polling for longer than the ping period: neither ever blocks, so no vCPU
+    // halts between messages (each end keeps a core busy). What the blocking row above
+    // loses to waking halted vCPUs, as opposed to DDS's own work.
+    let polling = {
+        let spin_us = POLLING_SPIN_US.to_string();
+        let _p = spawn_ready({
+            let mut c = Command::new(&me);
+            c.args(["pong", "--spin-us", &spin_us]);
+            if a.best_effort {
+                c.arg("--best-effort");
+            }
+            c
+        })?;
+        dds_ping(&PingArgs {
+            spin_us: POLLING_SPIN_US,
+            ..a.clone()
+        })?
+    };
+    println!("{}", polling.line("hoppy_ros-polling"));
+    rows.push((
+        format!("hoppy_ros <-> hoppy_ros, both polling {POLLING_SPIN_US} us (a busy core each)"),
+        polling.clone(),
+    ));
+
     if let Some((py, script)) = python_peer() {
         let _p = spawn_ready({
             let mut c = Command::new(py);
@@ -527,9 +558,11 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
     }
     println!();
     println!(
-        "RATIO hoppy_ros/udp p50 = {:.2}, p99 hoppy_ros = {:.0} us",
+        "RATIO hoppy_ros/udp p50 = {:.2}, p99 hoppy_ros = {:.0} us; polling: p50 {:.2}x udp, p99 {:.0} us",
         ours.p50 / udp.p50,
-        ours.p99
+        ours.p99,
+        polling.p50 / udp.p50,
+        polling.p99
     );
     Ok(())
 }
@@ -545,7 +578,8 @@ fn main() -> anyhow::Result<()> {
         Cmd::Pong {
             duration,
             best_effort,
-        } => dds_pong(duration, best_effort),
+            spin_us,
+        } => dds_pong(duration, best_effort, spin_us),
         Cmd::UdpPing(a) => {
             println!("{}", udp_ping(&a)?.line("udp"));
             Ok(())
