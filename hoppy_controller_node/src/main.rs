@@ -52,7 +52,7 @@ fn run() -> Result<()> {
     let mut params = NodeParams::declare(&node, &HoppingParams::default())
         .context("declaring the parameters")?;
     let contact_wait = node.declare_param(
-        ParamDecl::new("contact_wait", 0.005)
+        ParamDecl::new("contact_wait", 0.1)
             .range(0.0, 1.0, 0.0)
             .description(
                 "how long a joint state waits for the /contact of its stamp before the latest \
@@ -161,6 +161,12 @@ fn run() -> Result<()> {
             }
             if in_contact.is_none() {
                 if let Some(next) = joints.take()? {
+                    // The same stamp again is the source resending this step (a lockstep
+                    // simulator whose sample or answer was lost): its contact may be on the
+                    // way too, so keep waiting.
+                    if next.header.stamp.to_nanos() == stamp {
+                        continue;
+                    }
                     pending = Some(next);
                     break;
                 }

@@ -30,9 +30,12 @@ use crate::controls::SimControls;
 use crate::schedule::{Schedule, MAX_LAG};
 
 const NODE_NAME: &str = "hoppy_sim";
-/// Lockstep, before the first command: how long a sample waits before it is sent again (the
-/// controller may not have matched the first sends; volatile writers do not replay them).
-const FIRST_COMMAND_RESEND: Duration = Duration::from_millis(20);
+/// Lockstep: how long a sample waits for its command before it is sent again. Before the
+/// first command the controller may not have matched the first sends (volatile writers do not
+/// replay them); later, a datagram of the exchange may have been lost, and a reliable reader
+/// sees the gap only when a later sample or the writer's next periodic HEARTBEAT (up to 100
+/// ms away) arrives: in lockstep no later sample comes until this one is answered.
+const LOCKSTEP_RESEND: Duration = Duration::from_millis(20);
 /// After the last step: how long the reliable writers get to deliver the last hop summary
 /// and diagnostics before the participant goes away (cut short by a shutdown request).
 const FINAL_LINGER: Duration = Duration::from_millis(300);
@@ -101,6 +104,9 @@ struct Counters {
     rejected: u64,
     overruns: u64,
     timeouts: u64,
+    /// Lockstep: samples sent again because their command had not come within
+    /// [`LOCKSTEP_RESEND`] (after the first command: slow replies or lost datagrams).
+    resends: u64,
 }
 
 /// How many published samples are remembered to match their command.
@@ -298,6 +304,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         late = c.late,
         overruns = c.overruns,
         timeouts = c.timeouts,
+        resends = c.resends,
         slips = schedule.slips(),
         rejected = c.rejected,
         "simulation stopped ({})",
@@ -631,10 +638,12 @@ fn wait_lockstep(
     }
 }
 
-/// Waits for the first command stamped for the current step (`sample`'s), publishing the
-/// sample again every [`FIRST_COMMAND_RESEND`] (the controller may not be matched yet).
-/// `None` when a shutdown was requested.
-fn wait_first_command(
+/// Waits for the command stamped for `sample`'s step, publishing the sample again every
+/// [`LOCKSTEP_RESEND`]. `give_up`: after this long in all, `None` (the step runs at zero
+/// volts); without it (the first command: the controller may still be starting) only a
+/// shutdown request ends the wait, also with `None`.
+#[allow(clippy::too_many_arguments)]
+fn wait_resending(
     io: &Io,
     model: &HoppyModel,
     tf: &TfTree,
@@ -642,14 +651,27 @@ fn wait_first_command(
     stats: &mut LoopStats,
     sample: &Sample,
     node: &Node,
+    give_up: Option<Duration>,
 ) -> Result<Option<[f64; 2]>> {
+    let start = Instant::now();
     let mut tries = 0u32;
     while !node.shutdown_requested() {
-        if let Some(v) = wait_lockstep(io, check, stats, sample.t_ns, FIRST_COMMAND_RESEND, node)? {
+        let slice = match give_up {
+            Some(total) => match total.checked_sub(start.elapsed()) {
+                Some(left) if !left.is_zero() => left.min(LOCKSTEP_RESEND),
+                _ => return Ok(None),
+            },
+            None => LOCKSTEP_RESEND,
+        };
+        if let Some(v) = wait_lockstep(io, check, stats, sample.t_ns, slice, node)? {
             return Ok(Some(v));
         }
-        if tries % 50 == 0 {
-            tracing::info!("waiting for a controller on {}", io.commands.topic());
+        if give_up.is_none() {
+            if tries % 50 == 0 {
+                tracing::info!("waiting for a controller on {}", io.commands.topic());
+            }
+        } else {
+            stats.counters.resends += 1;
         }
         tries += 1;
         publish_step(io, model, tf, sample)?;
@@ -724,19 +746,10 @@ fn step_loop(
 
         let volts = match cfg.stepping {
             Stepping::Lockstep => {
-                let v = if got_first_command {
-                    // The reply may have been lost: resend once, then zero volts.
-                    let timeout = cfg.lockstep_timeout;
-                    let mut v = wait_lockstep(io, &mut check, stats, t_ns, timeout, node)?;
-                    if v.is_none() && !node.shutdown_requested() {
-                        publish_step(io, model, tf, &sample)?;
-                        v = wait_lockstep(io, &mut check, stats, t_ns, timeout, node)?;
-                    }
-                    v
-                } else {
-                    // The controller may not be matched yet.
-                    wait_first_command(io, model, tf, &mut check, stats, &sample, node)?
-                };
+                // Until the first command the controller may not be matched yet: wait for
+                // it without limit; later, zero volts after `lockstep_timeout`.
+                let give_up = got_first_command.then_some(cfg.lockstep_timeout);
+                let v = wait_resending(io, model, tf, &mut check, stats, &sample, node, give_up)?;
                 match v {
                     Some(v) => {
                         if !got_first_command {
@@ -761,7 +774,7 @@ fn step_loop(
                     // discovery time decides how far the unpowered robot has fallen.
                     let held = Instant::now();
                     let Some(v) =
-                        wait_first_command(io, model, tf, &mut check, stats, &sample, node)?
+                        wait_resending(io, model, tf, &mut check, stats, &sample, node, None)?
                     else {
                         continue; // shutdown requested
                     };
@@ -959,6 +972,7 @@ fn publish_diagnostics(
                 kv("late_commands", c.late.to_string()),
                 kv("rejected_commands", c.rejected.to_string()),
                 kv("command_timeouts", c.timeouts.to_string()),
+                kv("resent_samples", c.resends.to_string()),
                 kv("overruns", c.overruns.to_string()),
                 // Realtime: how often, and for how long in all, the loop was so far behind
                 // the wall clock that it dropped the backlog (the world paused).
