@@ -381,7 +381,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     let mut monitor = NodeBuilder::from_args(["hoppy_run"], "hoppy_run_monitor")?
         .build()
         .context("starting the monitor node")?;
-    let summaries = monitor.subscription::<HopSummary>("/hop_summary", qos::DEFAULT)?;
+    let summaries = monitor.subscription::<HopSummary>("/hop_summary", qos::HOP_SUMMARY)?;
     let diagnostics = monitor.subscription::<DiagnosticArray>("/diagnostics", qos::DEFAULT)?;
     // The simulator's 1 kHz topics reach the recorder and the view through its recording tap,
     // not DDS (each DDS reader of every sample delays the loop: measured, README). A socket
@@ -591,6 +591,13 @@ pub fn run(args: RunArgs) -> Result<()> {
     } = hop_log;
     table.sort_by_key(|h| h.hop);
     table.dedup_by_key(|h| h.hop);
+    if let Some(n) = hops.filter(|&n| n > 0 && table.len() < n as usize) {
+        eprintln!(
+            "hoppy run: warning: {} of {n} hop summaries arrived on /hop_summary; the table is \
+             incomplete",
+            table.len()
+        );
+    }
     // As the in-process run: distance along the boom over the simulated time.
     let (sim_time, mean_speed) = match status {
         // The boom arc is negative forward (q1 decreases as HOPPY hops ahead).

@@ -56,6 +56,10 @@ pub const SENSOR_STREAM: QosProfile = profile(true, false, 5);
 pub const RECORDER_STREAM: QosProfile = profile(true, false, 1000);
 /// Latched: reliable, transient local, keep last 1 (`/robot_description`).
 pub const LATCHED: QosProfile = profile(true, true, 1);
+/// `/hop_summary`: reliable, transient local, keep last 1000 (as `/rosout`): a reader that
+/// joins late (a monitor matched after the first hops of a fast lockstep run, a plot opened
+/// mid-run) still gets the run's hops. Volatile readers match it and get the live ones.
+pub const HOP_SUMMARY: QosProfile = profile(true, true, 1000);
 /// rclcpp `ClockQoS`: best effort, volatile, keep last 1.
 pub const CLOCK: QosProfile = profile(false, false, 1);
 /// tf2 dynamic broadcaster: reliable, volatile, keep last 100.
@@ -127,8 +131,8 @@ pub fn topic_table() -> Vec<TopicQos> {
         t(
             "/hop_summary",
             "hoppy_msgs/msg/HopSummary",
-            DEFAULT,
-            DEFAULT,
+            HOP_SUMMARY,
+            HOP_SUMMARY,
         ),
         t("/cmd_speed", "std_msgs/msg/Float64", DEFAULT, DEFAULT),
         t("/rosout", "rcl_interfaces/msg/Log", ROSOUT, ROSOUT),

@@ -244,7 +244,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         } else {
             None
         },
-        hops: node.publisher("/hop_summary", qos::DEFAULT)?,
+        hops: node.publisher("/hop_summary", qos::HOP_SUMMARY)?,
         diagnostics: node.publisher("/diagnostics", qos::DEFAULT)?,
         // Reliable reader: in lockstep every command matters.
         commands: node.subscription("/motor_voltage", qos::SENSOR_STREAM)?,

@@ -97,3 +97,35 @@ def test_a_realtime_simulator_waits_for_a_cyclone_controller_then_an_unpowered_r
     # would go through the floor (below 0).
     assert 0.015 < lowest < 0.03, lowest
     assert int(values["command_timeouts"]) > 0, "zero volts came from the command timeout"
+
+
+def test_a_late_transient_local_reader_gets_every_hop_summary_a_volatile_one_only_the_live_ones():
+    dp = rp.participant(0)
+    run = rp.NodeProcess(
+        binary("hoppy"),
+        ["run", "--stepping", "realtime", "--duration", "3", "--format", "json", "--timeout", "60"],
+    )
+    try:
+        # Join after the first hops (HOPPY hops about every 0.2 s from the first command).
+        time.sleep(2.0)
+        late = rp.reader(dp, "rt/hop_summary", rp.HopSummary, rp.qos(reliable=True, transient_local=True, depth=1000))
+        live = rp.reader(dp, "rt/hop_summary", rp.HopSummary, rp.qos(reliable=True, depth=1000))
+        got_late, got_live = [], []
+        while run.proc.poll() is None:
+            got_late += rp.take_valid(late, 1000)
+            got_live += rp.take_valid(live, 1000)
+            time.sleep(0.01)
+        time.sleep(0.2)
+        got_late += rp.take_valid(late, 1000)
+        got_live += rp.take_valid(live, 1000)
+        assert run.proc.returncode == 0, run.stderr()[-2000:]
+    finally:
+        run.stop()
+    late_hops = [h.hop_index for h in got_late]
+    live_hops = [h.hop_index for h in got_live]
+    assert late_hops and late_hops[0] == 1, late_hops
+    assert late_hops == list(range(1, len(late_hops) + 1)), "every hop, in order"
+    assert len(late_hops) >= 8, late_hops
+    # The volatile reader matched the same writer at the same time and missed the first hops.
+    assert live_hops and live_hops[0] > 1, live_hops
+    assert live_hops == late_hops[-len(live_hops):]
