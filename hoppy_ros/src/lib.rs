@@ -17,6 +17,7 @@ pub mod params_file;
 pub mod qos;
 pub mod shutdown;
 mod spin;
+mod spin_backoff;
 pub mod tap;
 pub mod validate;
 pub mod wire;

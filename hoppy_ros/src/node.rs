@@ -22,6 +22,7 @@ use crate::param_value::{ParamKind, ParamValue};
 use crate::params::{Overrides, Param, ParamDecl, ParamStore};
 use crate::params_file::ParamsFile;
 use crate::shutdown::Shutdown;
+use crate::spin_backoff::{self, SpinBackoff};
 use crate::wire::{message_type_name, Wire};
 use crate::{qos, Result, RosError};
 
@@ -304,6 +305,8 @@ pub struct Subscription<T: RosMessage> {
     received: AtomicU64,
     errors: AtomicU64,
     spin_ns: AtomicU64,
+    /// Stops polling for a while when the cores are contended (see [`Self::set_spin`]).
+    spin_backoff: Mutex<SpinBackoff>,
 }
 
 const SUB_TOKEN: mio::Token = mio::Token(0);
@@ -354,7 +357,11 @@ impl<T: RosMessage> Subscription<T> {
     /// waiting thread, at the cost of a busy core for at most `spin` per wait. Default 0.
     ///
     /// The polling loop yields the core between two looks (`sched_yield`), so the DDS
-    /// threads that deliver the sample are not starved on a machine with few cores.
+    /// threads that deliver the sample are not starved on a machine with few cores. When a
+    /// yield gives the core away for a time slice (another process is busy on it, even at
+    /// `nice 19`), the poller would queue behind it while a blocked thread is woken ahead of
+    /// it: that wait blocks, and when it happens twice in a short while the next waits block
+    /// without polling for a while (`spin_backoff`).
     pub fn set_spin(&self, spin: Duration) {
         let ns = u64::try_from(spin.as_nanos()).unwrap_or(u64::MAX);
         self.spin_ns.store(ns, Ordering::Relaxed);
@@ -364,15 +371,26 @@ impl<T: RosMessage> Subscription<T> {
     pub fn wait_with_info(&self, timeout: Duration) -> Result<Option<(T, MessageInfo)>> {
         let start = std::time::Instant::now();
         let deadline = start + timeout;
-        let spin = Duration::from_nanos(self.spin_ns.load(Ordering::Relaxed)).min(timeout);
+        let mut spin = Duration::from_nanos(self.spin_ns.load(Ordering::Relaxed)).min(timeout);
+        let mut backoff = self.spin_backoff.lock().unwrap_or_else(|e| e.into_inner());
+        if !spin.is_zero() && !backoff.may_spin() {
+            spin = Duration::ZERO;
+        }
         if !spin.is_zero() {
             while start.elapsed() < spin {
                 if let Some(x) = self.take_with_info()? {
                     return Ok(Some(x));
                 }
+                let before = std::time::Instant::now();
                 std::thread::yield_now();
+                if before.elapsed() > spin_backoff::YIELD_LIMIT {
+                    // The wait blocks now; the back-off decides about the next ones.
+                    backoff.contended(std::time::Instant::now());
+                    break;
+                }
             }
         }
+        drop(backoff);
         let mut events = mio::Events::with_capacity(4);
         loop {
             if let Some(x) = self.take_with_info()? {
@@ -602,6 +620,7 @@ impl Node {
             received: AtomicU64::new(0),
             errors: AtomicU64::new(0),
             spin_ns: AtomicU64::new(0),
+            spin_backoff: Mutex::new(SpinBackoff::default()),
         })
     }
 
