@@ -5,7 +5,7 @@
 //! DDS traffic stays in a private network namespace: outside one, the commands run through
 //! `scripts/netns`.
 
-use hoppy_test_support::netns_command;
+use hoppy_test_support::{in_process_hop_table, netns_command};
 
 /// Runs `hoppy` on ROS domain `domain`. The tests of this file run at the same time, in one
 /// network namespace when the suite runs inside one: each on its own domain, or one run's
@@ -41,18 +41,7 @@ fn six_hops(domain: u32, format: &str) -> (String, String) {
         domain,
         &["run", "--hops", "6", "--format", format, "--timeout", "120"],
     );
-    let in_process = hoppy(
-        domain,
-        &[
-            "sim",
-            "--controller",
-            "hopping",
-            "--hops",
-            "6",
-            "--format",
-            format,
-        ],
-    );
+    let in_process = in_process_hop_table(env!("CARGO_BIN_EXE_hoppy"), 6, format);
     (over_dds, in_process)
 }
 

@@ -5,9 +5,7 @@
 //! Runs in a network namespace of its own (`unshare -n`, inside the test namespace), so the
 //! loss touches nothing else.
 
-use std::process::Command;
-
-use hoppy_test_support::netns_command;
+use hoppy_test_support::{in_process_hop_table, netns_command};
 
 /// Drops `PERCENT` % of the datagrams to RTPS user-traffic unicast ports of domain 0 (7411,
 /// 7413, ...: 7400 + 11 + 2 x participant; discovery uses the even ports and 7400), then runs
@@ -52,20 +50,7 @@ fn lockstep_through_datagram_loss_gives_the_in_process_hop_table() {
         "hoppy run through loss failed ({}):\n{stderr}",
         lossy.status
     );
-    let in_process = Command::new(hoppy)
-        .args([
-            "sim",
-            "--controller",
-            "hopping",
-            "--hops",
-            "6",
-            "--format",
-            "csv",
-        ])
-        .output()
-        .expect("running hoppy sim");
-    assert!(in_process.status.success());
-    assert_eq!(stdout, String::from_utf8_lossy(&in_process.stdout));
+    assert_eq!(stdout, in_process_hop_table(hoppy, 6, "csv"));
     // The loss was real and repaired by resending: the simulator's final line counts it.
     let last = stderr
         .lines()

@@ -11,9 +11,8 @@
 //! kernel refuses a veth pair.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
-use hoppy_test_support::{netns_command, TempDir};
+use hoppy_test_support::{in_process_hop_table, netns_command, TempDir};
 
 /// Host A's and host B's addresses on the veth link.
 const ADDR_A: &str = "10.231.7.1/24";
@@ -125,20 +124,7 @@ fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
         read("controller.log")
     );
     let over_veth = read("run.csv");
-    let in_process = Command::new(hoppy_exe())
-        .args([
-            "sim",
-            "--controller",
-            "hopping",
-            "--hops",
-            "6",
-            "--format",
-            "csv",
-        ])
-        .output()
-        .expect("hoppy sim");
-    assert!(in_process.status.success());
-    let in_process = String::from_utf8(in_process.stdout).expect("utf-8");
+    let in_process = in_process_hop_table(hoppy_exe(), 6, "csv");
     assert_eq!(
         over_veth.lines().count(),
         7,

@@ -3,8 +3,10 @@
 
 mod netns;
 mod process;
+mod reference;
 mod temp;
 
 pub use netns::{in_netns, netns_command, IN_NETNS_VAR, NETNS_SCRIPT};
 pub use process::KillOnDrop;
+pub use reference::in_process_hop_table;
 pub use temp::TempDir;
