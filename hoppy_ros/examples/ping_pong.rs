@@ -12,7 +12,7 @@
 
 use std::io::{BufRead, BufReader};
 use std::net::UdpSocket;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -466,6 +466,20 @@ fn python_peer() -> Option<(PathBuf, PathBuf)> {
     (py.is_file() && script.is_file()).then_some((py, script))
 }
 
+/// Our ping (`a`) against our pong, started here, polling `pong_spin_us` for each ping.
+fn our_pair(me: &Path, a: &PingArgs, pong_spin_us: u64) -> anyhow::Result<Stats> {
+    let _p = spawn_ready({
+        let mut c = Command::new(me);
+        c.args(["pong", "--spin-us", &pong_spin_us.to_string()]);
+        if a.best_effort {
+            // Both ends must agree: a reliable reader never matches a best-effort writer.
+            c.arg("--best-effort");
+        }
+        c
+    })?;
+    dds_ping(a)
+}
+
 fn bench(a: &PingArgs) -> anyhow::Result<()> {
     let me = std::env::current_exe()?;
     if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
@@ -484,39 +498,21 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
     println!("{}", udp.line("udp"));
     rows.push(("raw UDP (Rust, blocking sockets)".into(), udp.clone()));
 
-    let ours = {
-        let _p = spawn_ready({
-            let mut c = Command::new(&me);
-            c.arg("pong");
-            if a.best_effort {
-                // Both ends must agree: a reliable reader never matches a best-effort writer.
-                c.arg("--best-effort");
-            }
-            c
-        })?;
-        dds_ping(a)?
-    };
+    let ours = our_pair(&me, a, 0)?;
     println!("{}", ours.line("hoppy_ros"));
     rows.push(("hoppy_ros <-> hoppy_ros (RustDDS)".into(), ours.clone()));
 
     // Both ends polling for longer than the ping period: neither ever blocks, so no vCPU
     // halts between messages (each end keeps a core busy). What the blocking row above
     // loses to waking halted vCPUs, as opposed to DDS's own work.
-    let polling = {
-        let spin_us = POLLING_SPIN_US.to_string();
-        let _p = spawn_ready({
-            let mut c = Command::new(&me);
-            c.args(["pong", "--spin-us", &spin_us]);
-            if a.best_effort {
-                c.arg("--best-effort");
-            }
-            c
-        })?;
-        dds_ping(&PingArgs {
+    let polling = our_pair(
+        &me,
+        &PingArgs {
             spin_us: POLLING_SPIN_US,
             ..a.clone()
-        })?
-    };
+        },
+        POLLING_SPIN_US,
+    )?;
     println!("{}", polling.line("hoppy_ros-polling"));
     rows.push((
         format!("hoppy_ros <-> hoppy_ros, both polling {POLLING_SPIN_US} us (a busy core each)"),

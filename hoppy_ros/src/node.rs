@@ -371,26 +371,24 @@ impl<T: RosMessage> Subscription<T> {
     pub fn wait_with_info(&self, timeout: Duration) -> Result<Option<(T, MessageInfo)>> {
         let start = std::time::Instant::now();
         let deadline = start + timeout;
-        let mut spin = Duration::from_nanos(self.spin_ns.load(Ordering::Relaxed)).min(timeout);
-        let mut backoff = self.spin_backoff.lock().unwrap_or_else(|e| e.into_inner());
-        if !spin.is_zero() && !backoff.may_spin() {
-            spin = Duration::ZERO;
-        }
+        let spin = Duration::from_nanos(self.spin_ns.load(Ordering::Relaxed)).min(timeout);
         if !spin.is_zero() {
-            while start.elapsed() < spin {
-                if let Some(x) = self.take_with_info()? {
-                    return Ok(Some(x));
-                }
-                let before = std::time::Instant::now();
-                std::thread::yield_now();
-                if before.elapsed() > spin_backoff::YIELD_LIMIT {
-                    // The wait blocks now; the back-off decides about the next ones.
-                    backoff.contended(std::time::Instant::now());
-                    break;
+            let mut backoff = self.spin_backoff.lock().unwrap_or_else(|e| e.into_inner());
+            if backoff.may_spin() {
+                while start.elapsed() < spin {
+                    if let Some(x) = self.take_with_info()? {
+                        return Ok(Some(x));
+                    }
+                    let before = std::time::Instant::now();
+                    std::thread::yield_now();
+                    if before.elapsed() > spin_backoff::YIELD_LIMIT {
+                        // This wait blocks now; the back-off decides about the next ones.
+                        backoff.contended(std::time::Instant::now());
+                        break;
+                    }
                 }
             }
         }
-        drop(backoff);
         let mut events = mio::Events::with_capacity(4);
         loop {
             if let Some(x) = self.take_with_info()? {

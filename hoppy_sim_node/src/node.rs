@@ -783,11 +783,12 @@ fn step_loop(
                     last_cmd = Some((t_ns, v));
                     answered = true;
                     // The wall-clock schedule starts now.
+                    let held = held.elapsed();
                     tracing::info!(
-                        held_ms = held.elapsed().as_secs_f64() * 1e3,
+                        held_ms = held.as_secs_f64() * 1e3,
                         "first command: the realtime clock starts"
                     );
-                    schedule.shift(held.elapsed());
+                    schedule.shift(held);
                 }
                 let next_tick = schedule.end_of_step(k, Instant::now());
                 loop {

@@ -167,22 +167,23 @@ impl SimParams {
                 })
             }
         };
+        let non_negative = |name: &'static str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(SimError::BadParameter {
+                    name,
+                    reason: format!("must be finite and non-negative, got {v}"),
+                })
+            }
+        };
         positive("max_step", self.max_step)?;
         positive("event_time_tol", self.event_time_tol)?;
         positive("friction.smoothing", self.friction.smoothing)?;
         positive("body_contact.smoothing", self.body_contact.smoothing)?;
-        for (name, v) in [
-            ("body_contact.stiffness", self.body_contact.stiffness),
-            ("body_contact.damping", self.body_contact.damping),
-            ("body_contact.friction", self.body_contact.friction),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(SimError::BadParameter {
-                    name,
-                    reason: format!("must be finite and non-negative, got {v}"),
-                });
-            }
-        }
+        non_negative("body_contact.stiffness", self.body_contact.stiffness)?;
+        non_negative("body_contact.damping", self.body_contact.damping)?;
+        non_negative("body_contact.friction", self.body_contact.friction)?;
         for (name, v) in [
             ("friction.coulomb", self.friction.coulomb),
             ("friction.viscous", self.friction.viscous),
@@ -194,15 +195,7 @@ impl SimParams {
                 });
             }
         }
-        if !(self.separation_acceleration.is_finite() && self.separation_acceleration >= 0.0) {
-            return Err(SimError::BadParameter {
-                name: "separation_acceleration",
-                reason: format!(
-                    "must be finite and non-negative, got {}",
-                    self.separation_acceleration
-                ),
-            });
-        }
+        non_negative("separation_acceleration", self.separation_acceleration)?;
         if self.max_events_per_instant == 0 {
             return Err(SimError::BadParameter {
                 name: "max_events_per_instant",
