@@ -5,7 +5,7 @@
 //! Runs in a network namespace of its own (`unshare -n`, inside the test namespace), so the
 //! loss touches nothing else.
 
-use hoppy_test_support::{in_process_hop_table, netns_command};
+use hoppy_test_support::{in_process_hop_table, log_field, netns_command};
 
 /// Drops `PERCENT` % of the datagrams to RTPS user-traffic unicast ports of domain 0 (7411,
 /// 7413, ...: 7400 + 11 + 2 x participant; discovery uses the even ports and 7400), then runs
@@ -24,13 +24,6 @@ exec unshare -n bash -c '
   exec "$0" run --hops 6 --format csv --verbose --timeout 120
 ' "$1" "$2"
 "#;
-
-fn field(line: &str, key: &str) -> Option<u64> {
-    line.split_whitespace()
-        .filter_map(|w| w.split_once('='))
-        .find(|(k, _)| *k == key)
-        .and_then(|(_, v)| v.parse().ok())
-}
 
 #[test]
 fn lockstep_through_datagram_loss_gives_the_in_process_hop_table() {
@@ -56,6 +49,9 @@ fn lockstep_through_datagram_loss_gives_the_in_process_hop_table() {
         .lines()
         .rfind(|l| l.contains("simulation stopped"))
         .unwrap_or_else(|| panic!("no final simulator line in:\n{stderr}"));
-    assert!(field(last, "resends").is_some_and(|n| n > 0), "{last}");
-    assert_eq!(field(last, "missed"), Some(0), "{last}");
+    assert!(
+        log_field::<u64>(last, "resends").is_some_and(|n| n > 0),
+        "{last}"
+    );
+    assert_eq!(log_field::<u64>(last, "missed"), Some(0), "{last}");
 }

@@ -12,7 +12,7 @@
 
 use std::path::{Path, PathBuf};
 
-use hoppy_test_support::{in_process_hop_table, netns_command, TempDir};
+use hoppy_test_support::{in_process_hop_table, log_field, netns_command, TempDir};
 
 /// Host A's and host B's addresses on the veth link.
 const ADDR_A: &str = "10.231.7.1/24";
@@ -77,13 +77,6 @@ fn bin_dir() -> PathBuf {
         })
 }
 
-fn field(line: &str, key: &str) -> Option<f64> {
-    line.split_whitespace()
-        .filter_map(|w| w.split_once('='))
-        .find(|(k, _)| *k == key)
-        .and_then(|(_, v)| v.parse().ok())
-}
-
 #[test]
 fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
     let ctrl = bin_dir().join("hoppy_controller_node");
@@ -146,18 +139,18 @@ fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
     let answered = log
         .lines()
         .find(|l| l.contains("hoppy_controller stopped"))
-        .and_then(|l| field(l, "answered"));
-    let steps = field(last, "steps");
+        .and_then(|l| log_field::<f64>(l, "answered"));
+    let steps = log_field::<f64>(last, "steps");
     assert!(
         steps.is_some() && answered >= steps,
         "host B answered {answered:?} of {steps:?} steps:\n{log}"
     );
-    let rate = field(last, "loop_rate").unwrap_or(f64::NAN);
-    assert_eq!(field(last, "missed"), Some(0.0), "{last}");
+    let rate = log_field::<f64>(last, "loop_rate").unwrap_or(f64::NAN);
+    assert_eq!(log_field::<f64>(last, "missed"), Some(0.0), "{last}");
     eprintln!(
         "two_host: {}; lockstep across the veth: loop rate {rate:.2}x real time, round trip p50 {:.0} us, p99 {:.0} us",
         read("hosts.txt").trim(),
-        field(last, "latency_p50_us").unwrap_or(f64::NAN),
-        field(last, "latency_p99_us").unwrap_or(f64::NAN),
+        log_field::<f64>(last, "latency_p50_us").unwrap_or(f64::NAN),
+        log_field::<f64>(last, "latency_p99_us").unwrap_or(f64::NAN),
     );
 }

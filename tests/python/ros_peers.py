@@ -321,6 +321,23 @@ def collect(r, want, timeout):
     return got
 
 
+def collect_until_exit(proc, readers, timeout, settle=0.2):
+    """The samples of each reader while `proc` (a Popen) runs, for at most `timeout` s, and
+    those that arrive within `settle` s after. Returns ([samples per reader], when the wait for
+    the exit ended, `time.monotonic()`)."""
+    got = [[] for _ in readers]
+    deadline = time.monotonic() + timeout
+    while proc.poll() is None and time.monotonic() < deadline:
+        for g, r in zip(got, readers):
+            g.extend(take_valid(r, 1000))
+        time.sleep(0.01)
+    ended = time.monotonic()
+    time.sleep(settle)
+    for g, r in zip(got, readers):
+        g.extend(take_valid(r, 1000))
+    return got, ended
+
+
 class ParamClient:
     """Calls a node's parameter services over the raw request/reply topics."""
 

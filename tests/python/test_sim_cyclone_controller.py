@@ -72,14 +72,10 @@ def test_a_realtime_simulator_waits_for_a_cyclone_controller_then_an_unpowered_r
                 volts=[0.0, 0.0],
             )
         )
-        clocks, arrays = [], []
-        while sim.proc.poll() is None and time.monotonic() < sent_at + 4 * DURATION + 10:
-            clocks += rp.take_valid(clock, 1000)
-            arrays += rp.take_valid(diagnostics, 100)
-            time.sleep(0.01)
-        ran_for = time.monotonic() - sent_at
-        time.sleep(0.2)
-        arrays += rp.take_valid(diagnostics, 100)
+        (clocks, arrays), ended = rp.collect_until_exit(
+            sim.proc, [clock, diagnostics], 4 * DURATION + 10
+        )
+        ran_for = ended - sent_at
         assert sim.proc.poll() == 0, sim.stderr()[-2000:]
     finally:
         sim.stop()
@@ -110,14 +106,7 @@ def test_a_late_transient_local_reader_gets_every_hop_summary_a_volatile_one_onl
         time.sleep(2.0)
         late = rp.reader(dp, "rt/hop_summary", rp.HopSummary, rp.qos(reliable=True, transient_local=True, depth=1000))
         live = rp.reader(dp, "rt/hop_summary", rp.HopSummary, rp.qos(reliable=True, depth=1000))
-        got_late, got_live = [], []
-        while run.proc.poll() is None:
-            got_late += rp.take_valid(late, 1000)
-            got_live += rp.take_valid(live, 1000)
-            time.sleep(0.01)
-        time.sleep(0.2)
-        got_late += rp.take_valid(late, 1000)
-        got_live += rp.take_valid(live, 1000)
+        (got_late, got_live), _ = rp.collect_until_exit(run.proc, [late, live], 60)
         assert run.proc.returncode == 0, run.stderr()[-2000:]
     finally:
         run.stop()
