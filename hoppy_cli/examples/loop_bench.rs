@@ -42,25 +42,47 @@ enum Cmd {
         /// Hops per run.
         #[arg(long, default_value_t = 20)]
         hops: u32,
-        /// Extra `--sim-param NAME:=VALUE` for the simulator (repeatable).
-        #[arg(long = "sim-param")]
-        sim_params: Vec<String>,
-        /// Extra `--controller-param NAME:=VALUE` for the controller (repeatable).
-        #[arg(long = "controller-param")]
-        controller_params: Vec<String>,
+        #[command(flatten)]
+        run: RunOptions,
     },
     /// One realtime run at 1 kHz.
     Realtime {
         /// Simulated (= wall) seconds.
         #[arg(long, default_value_t = 60.0)]
         duration: f64,
-        /// Extra `--sim-param NAME:=VALUE` for the simulator (repeatable).
-        #[arg(long = "sim-param")]
-        sim_params: Vec<String>,
-        /// Extra `--controller-param NAME:=VALUE` for the controller (repeatable).
-        #[arg(long = "controller-param")]
-        controller_params: Vec<String>,
+        #[command(flatten)]
+        run: RunOptions,
     },
+}
+
+/// What is passed on to every `hoppy run`.
+#[derive(clap::Args, Debug)]
+struct RunOptions {
+    /// Extra `--sim-param NAME:=VALUE` for the simulator (repeatable).
+    #[arg(long = "sim-param")]
+    sim_params: Vec<String>,
+    /// Extra `--controller-param NAME:=VALUE` for the controller (repeatable).
+    #[arg(long = "controller-param")]
+    controller_params: Vec<String>,
+    /// `hoppy run --cpu` (auto, none or a CPU; hoppy run's default when not given).
+    #[arg(long)]
+    cpu: Option<String>,
+}
+
+impl RunOptions {
+    fn args(&self) -> Vec<String> {
+        let mut a = Vec::new();
+        for p in &self.sim_params {
+            a.extend(["--sim-param".to_string(), p.clone()]);
+        }
+        for p in &self.controller_params {
+            a.extend(["--controller-param".to_string(), p.clone()]);
+        }
+        if let Some(c) = &self.cpu {
+            a.extend(["--cpu".to_string(), c.clone()]);
+        }
+        a
+    }
 }
 
 fn main() -> Result<()> {
@@ -80,17 +102,8 @@ fn main() -> Result<()> {
     }
     println!("{}", machine_line());
     match cli.cmd {
-        Cmd::Lockstep {
-            runs,
-            hops,
-            sim_params,
-            controller_params,
-        } => lockstep(&hoppy, runs, hops, &sim_params, &controller_params),
-        Cmd::Realtime {
-            duration,
-            sim_params,
-            controller_params,
-        } => realtime(&hoppy, duration, &sim_params, &controller_params),
+        Cmd::Lockstep { runs, hops, run } => lockstep(&hoppy, runs, hops, &run),
+        Cmd::Realtime { duration, run } => realtime(&hoppy, duration, &run),
     }
 }
 
@@ -215,26 +228,9 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-fn extra(sim: &[String], ctrl: &[String]) -> Vec<String> {
-    let mut a = Vec::new();
-    for p in sim {
-        a.extend(["--sim-param".to_string(), p.clone()]);
-    }
-    for p in ctrl {
-        a.extend(["--controller-param".to_string(), p.clone()]);
-    }
-    a
-}
-
-fn lockstep(
-    hoppy: &PathBuf,
-    runs: usize,
-    hops: u32,
-    sim: &[String],
-    ctrl: &[String],
-) -> Result<()> {
+fn lockstep(hoppy: &PathBuf, runs: usize, hops: u32, run: &RunOptions) -> Result<()> {
     let mut args = vec!["--hops".to_string(), hops.to_string()];
-    args.extend(extra(sim, ctrl));
+    args.extend(run.args());
     println!(
         "| run | sim s | loop rate (x real time) | hoppy run end to end (x) | round trip p50 / p99 / max (us) | CPU s per sim s |"
     );
@@ -275,7 +271,7 @@ fn lockstep(
     Ok(())
 }
 
-fn realtime(hoppy: &PathBuf, duration: f64, sim: &[String], ctrl: &[String]) -> Result<()> {
+fn realtime(hoppy: &PathBuf, duration: f64, run: &RunOptions) -> Result<()> {
     let mut args = vec![
         "--stepping".to_string(),
         "realtime".into(),
@@ -284,7 +280,7 @@ fn realtime(hoppy: &PathBuf, duration: f64, sim: &[String], ctrl: &[String]) -> 
         "--timeout".into(),
         (duration * 2.0 + 30.0).to_string(),
     ];
-    args.extend(extra(sim, ctrl));
+    args.extend(run.args());
     let r = hoppy_run(hoppy, &args)?;
     let f = &r.fields;
     println!(

@@ -72,6 +72,14 @@ pub struct RunArgs {
     /// `spin_wait`). Default 0.0003 in lockstep, 0 in realtime.
     #[arg(long, value_name = "SECONDS")]
     pub spin_wait: Option<f64>,
+    /// Run the simulator and the controller on one CPU (the nodes' `cpu_affinity`): `auto`
+    /// picks the idlest CPU this process may use (nothing to pin on a one-CPU machine), `none`
+    /// leaves them to the kernel, a number names the CPU. Each step is one chain of hand-offs
+    /// between the two nodes' threads; on one CPU none of them waits for a halted CPU to wake.
+    /// In lockstep the pinned nodes also run `scheduling_policy:=batch` (`--sim-param` and
+    /// `--controller-param` override either).
+    #[arg(long, default_value = "auto", value_name = "auto|none|CPU")]
+    pub cpu: String,
     /// Do not start a controller: use one started elsewhere (e.g. `hoppy_controller_node` on
     /// another host, both with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`).
     #[arg(long, conflicts_with_all = ["controller_params", "controller_params_file"])]
@@ -86,13 +94,54 @@ pub struct RunArgs {
 pub const LOCKSTEP_SPIN_WAIT: f64 = 0.0003;
 
 /// The nodes' `spin_wait`: the user's, checked against the nodes' range, or the default for
-/// the stepping.
-pub fn spin_wait(requested: Option<f64>, stepping: &str) -> Result<f64> {
+/// the stepping. Nodes pinned to one CPU do not poll by default: the reply they would poll
+/// for needs that CPU (measured: 17-18x real time either way, LOOP.md).
+pub fn spin_wait(requested: Option<f64>, stepping: &str, pinned: bool) -> Result<f64> {
     match requested {
         Some(s) if s.is_finite() && (0.0..=0.1).contains(&s) => Ok(s),
         Some(s) => bail!("--spin-wait must be between 0 and 0.1 s, got {s}"),
-        None if stepping == "lockstep" => Ok(LOCKSTEP_SPIN_WAIT),
+        None if stepping == "lockstep" && !pinned => Ok(LOCKSTEP_SPIN_WAIT),
         None => Ok(0.0),
+    }
+}
+
+/// The nodes' `cpu_affinity` and `scheduling_policy` for `--cpu`'s choice: on one CPU a
+/// lockstep loop also runs `batch`, so that a node woken by the other's sample does not
+/// preempt it before it has sent the rest of its step (measured: 27.5-28x real time against
+/// 20.4-20.8x, LOOP.md). Realtime keeps the default policy: a `batch` thread woken by its
+/// sample would wait behind whatever else runs on that CPU.
+pub fn scheduling_params(cpu: Option<usize>, stepping: &str) -> Vec<String> {
+    let Some(c) = cpu else { return Vec::new() };
+    let mut params = vec![format!("cpu_affinity:=[{c}]")];
+    if stepping == "lockstep" {
+        params.push("scheduling_policy:=batch".into());
+    }
+    params
+}
+
+/// How long `--cpu auto` watches the CPUs' idle time before choosing one.
+const CPU_SAMPLE: Duration = Duration::from_millis(50);
+
+/// The CPU that `--cpu` names for both nodes, `None` for no pinning. `allowed`: the CPUs this
+/// process may use; `idlest`: how `auto` chooses among them.
+pub fn cpu_choice(
+    requested: &str,
+    allowed: &[usize],
+    idlest: impl FnOnce() -> Option<usize>,
+) -> Result<Option<usize>> {
+    match requested {
+        "none" => Ok(None),
+        "auto" if allowed.len() < 2 => Ok(None),
+        "auto" => Ok(idlest().or(allowed.last().copied())),
+        n => {
+            let cpu: usize = n.parse().map_err(|_| {
+                anyhow::anyhow!("--cpu must be auto, none or a CPU number, got {n:?}")
+            })?;
+            if !allowed.contains(&cpu) {
+                bail!("--cpu {cpu}: not a CPU this process may run on (allowed: {allowed:?})");
+            }
+            Ok(Some(cpu))
+        }
     }
 }
 
@@ -356,7 +405,11 @@ pub fn run(args: RunArgs) -> Result<()> {
         .stepping
         .clone()
         .unwrap_or_else(|| if args.view { "realtime" } else { "lockstep" }.to_string());
-    let spin_wait = spin_wait(args.spin_wait, &stepping)?;
+    let allowed = hoppy_ros::scheduling::allowed_cpus()?;
+    let cpu = cpu_choice(&args.cpu, &allowed, || {
+        hoppy_ros::scheduling::idlest_cpu(CPU_SAMPLE)
+    })?;
+    let spin_wait = spin_wait(args.spin_wait, &stepping, cpu.is_some())?;
     if hops == Some(0) && !args.view {
         bail!("--hops must be at least 1");
     }
@@ -441,11 +494,15 @@ pub fn run(args: RunArgs) -> Result<()> {
     if let Some(socket) = &tap_socket {
         sim_params.push(format!("tap_socket:={}", socket.display()));
     }
-    sim_params.extend(args.sim_params.iter().cloned());
     let mut ctrl_params = vec![
         format!("speed:={}", args.speed),
         format!("spin_wait:={spin_wait}"),
     ];
+    for p in scheduling_params(cpu, &stepping) {
+        sim_params.push(p.clone());
+        ctrl_params.push(p);
+    }
+    sim_params.extend(args.sim_params.iter().cloned());
     ctrl_params.extend(args.controller_params.iter().cloned());
     if let Some(f) = &args.controller_params_file {
         // Checked here, so a bad file is our error, not a controller that will not start.
@@ -669,13 +726,48 @@ mod tests {
 
     #[test]
     fn spin_wait_defaults_by_stepping_and_refuses_what_the_nodes_would() {
-        assert_eq!(spin_wait(None, "lockstep").unwrap(), LOCKSTEP_SPIN_WAIT);
-        assert_eq!(spin_wait(None, "realtime").unwrap(), 0.0);
-        assert_eq!(spin_wait(Some(0.0), "lockstep").unwrap(), 0.0);
-        assert_eq!(spin_wait(Some(0.002), "realtime").unwrap(), 0.002);
+        assert_eq!(
+            spin_wait(None, "lockstep", false).unwrap(),
+            LOCKSTEP_SPIN_WAIT
+        );
+        assert_eq!(spin_wait(None, "lockstep", true).unwrap(), 0.0);
+        assert_eq!(spin_wait(None, "realtime", false).unwrap(), 0.0);
+        assert_eq!(spin_wait(Some(0.0), "lockstep", false).unwrap(), 0.0);
+        assert_eq!(spin_wait(Some(0.002), "realtime", true).unwrap(), 0.002);
         for bad in [-1e-6, 0.2, f64::NAN, f64::INFINITY] {
-            let e = spin_wait(Some(bad), "lockstep").unwrap_err().to_string();
+            let e = spin_wait(Some(bad), "lockstep", false)
+                .unwrap_err()
+                .to_string();
             assert!(e.contains("--spin-wait"), "{e}");
         }
+    }
+
+    #[test]
+    fn one_cpu_runs_lockstep_as_batch_and_realtime_as_default() {
+        assert!(scheduling_params(None, "lockstep").is_empty());
+        assert_eq!(
+            scheduling_params(Some(1), "lockstep"),
+            ["cpu_affinity:=[1]", "scheduling_policy:=batch"]
+        );
+        assert_eq!(
+            scheduling_params(Some(0), "realtime"),
+            ["cpu_affinity:=[0]"]
+        );
+    }
+
+    #[test]
+    fn cpu_choice_pins_to_the_idlest_or_the_named_cpu_and_refuses_others() {
+        let two = [0, 1];
+        assert_eq!(cpu_choice("auto", &two, || Some(0)).unwrap(), Some(0));
+        // No idle figures: the last allowed CPU (CPU 0 takes most interrupts).
+        assert_eq!(cpu_choice("auto", &two, || None).unwrap(), Some(1));
+        let one_cpu = cpu_choice("auto", &[3], || panic!("nothing to choose"));
+        assert_eq!(one_cpu.unwrap(), None);
+        assert_eq!(cpu_choice("none", &two, || Some(0)).unwrap(), None);
+        assert_eq!(cpu_choice("1", &two, || None).unwrap(), Some(1));
+        let e = cpu_choice("2", &two, || None).unwrap_err().to_string();
+        assert!(e.contains("--cpu 2") && e.contains("[0, 1]"), "{e}");
+        let e = cpu_choice("fast", &two, || None).unwrap_err().to_string();
+        assert!(e.contains("auto, none or a CPU number"), "{e}");
     }
 }

@@ -11,54 +11,16 @@
 //! DDS traffic stays in a private network namespace (`scripts/netns`).
 
 use std::io::{BufRead, BufReader, Read};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Stdio;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use hoppy_test_support::{netns_command, KillOnDrop};
+use hoppy_test_support::{netns_command, wait_for_descendant, KillOnDrop};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 
-/// The parent of process `pid`, from `/proc/<pid>/stat`.
-fn parent_of(pid: u32) -> Option<u32> {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // "pid (comm) state ppid ...": the command may contain spaces; split after the last ')'.
-    let rest = &stat[stat.rfind(')')? + 1..];
-    rest.split_whitespace().nth(1)?.parse().ok()
-}
-
-/// The descendant of `root` whose executable is named `name`.
-fn descendant(root: u32, name: &str) -> Option<u32> {
-    let exe_name = |pid: u32| -> Option<String> {
-        let exe: PathBuf = std::fs::read_link(format!("/proc/{pid}/exe")).ok()?;
-        Some(exe.file_name()?.to_string_lossy().into_owned())
-    };
-    std::fs::read_dir("/proc").ok()?.find_map(|e| {
-        let pid: u32 = e.ok()?.file_name().to_str()?.parse().ok()?;
-        if exe_name(pid)? != name {
-            return None;
-        }
-        let mut p = pid;
-        for _ in 0..16 {
-            p = parent_of(p)?;
-            if p == root {
-                return Some(pid);
-            }
-        }
-        None
-    })
-}
-
-fn wait_for_descendant(root: u32, name: &str) -> u32 {
-    let deadline = Instant::now() + Duration::from_secs(20);
-    loop {
-        if let Some(pid) = descendant(root, name) {
-            return pid;
-        }
-        assert!(Instant::now() < deadline, "{name} did not start");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-}
+/// How long the nodes may take to start.
+const START_TIMEOUT: Duration = Duration::from_secs(20);
 
 /// Stops `pid` for `how_long`; an error if it is gone (the run ended early: its log says why).
 fn stop_for(pid: u32, how_long: Duration) -> Result<(), String> {
@@ -113,8 +75,8 @@ fn stopped_and_continued_nodes_keep_the_loop_running() {
         }
         s
     });
-    let controller = wait_for_descendant(root, "hoppy_controller_node");
-    let sim = wait_for_descendant(root, "hoppy_sim_node");
+    let controller = wait_for_descendant(root, "hoppy_controller_node", START_TIMEOUT);
+    let sim = wait_for_descendant(root, "hoppy_sim_node", START_TIMEOUT);
     // Let it hop, then stop and continue each node.
     std::thread::sleep(Duration::from_millis(2500));
     let stops = (|| {

@@ -1,14 +1,15 @@
 //! Round-trip latency bench: a 1 kHz ping-pong of a 4-joint `JointState` between two of our
-//! processes (blocking, and both polling), next to a raw UDP ping-pong, Cyclone DDS's own
-//! `ddsperf` and our node against a Python cyclonedds pong, all measured in the same run. Run
-//! inside the network namespace:
+//! processes (blocking, both polling, and both on one CPU, also as SCHED_BATCH), next to a
+//! raw UDP ping-pong (also on one CPU), Cyclone DDS's own `ddsperf` and our node against a
+//! Python cyclonedds pong, all measured in the same run. Run inside the network namespace:
 //!
 //! ```sh
 //! scripts/netns target/release/examples/ping_pong bench --count 5000
 //! ```
 //!
 //! Subcommands: `bench` (everything, prints a table), `ping` / `pong` (our DDS nodes; `ping`
-//! talks to whatever pong runs), `udp-ping` / `udp-pong`.
+//! talks to whatever pong runs), `udp-ping` / `udp-pong`; `--cpu N` and `--batch` before any
+//! of them place that process as a node's `cpu_affinity` / `scheduling_policy` do.
 
 use std::io::{BufRead, BufReader};
 use std::net::UdpSocket;
@@ -25,6 +26,12 @@ use hoppy_ros::{qos, NodeBuilder};
 
 #[derive(Parser, Debug)]
 struct Cli {
+    /// Run this process (every thread) on this CPU, as a node's `cpu_affinity` does.
+    #[arg(long, global = true)]
+    cpu: Option<usize>,
+    /// Run this process as SCHED_BATCH, as a node's `scheduling_policy:=batch` does.
+    #[arg(long, global = true)]
+    batch: bool,
     #[command(subcommand)]
     cmd: Cmd,
 }
@@ -122,6 +129,24 @@ impl Stats {
             p99: q(0.99),
             max: rtt_us.last().copied().unwrap_or(f64::NAN),
         }
+    }
+
+    /// Back from a [`Self::line`] (a child's output).
+    fn parse(line: &str) -> Option<Stats> {
+        let field = |key: &str| -> Option<f64> {
+            line.split_whitespace()
+                .find_map(|w| w.strip_prefix(key)?.strip_prefix('='))?
+                .parse()
+                .ok()
+        };
+        Some(Stats {
+            n: field("n")? as usize,
+            lost: field("lost")? as usize,
+            p50: field("p50")?,
+            p90: field("p90")?,
+            p99: field("p99")?,
+            max: field("max")?,
+        })
     }
 
     fn line(&self, name: &str) -> String {
@@ -480,6 +505,54 @@ fn our_pair(me: &Path, a: &PingArgs, pong_spin_us: u64) -> anyhow::Result<Stats>
     dds_ping(a)
 }
 
+/// The ping/pong arguments of `a` as command-line flags.
+fn ping_flags(a: &PingArgs) -> Vec<String> {
+    let mut f = vec![
+        format!("--rate={}", a.rate),
+        format!("--count={}", a.count),
+        format!("--warmup={}", a.warmup),
+        format!("--spin-us={}", a.spin_us),
+    ];
+    if a.best_effort {
+        f.push("--best-effort".into());
+    }
+    f
+}
+
+/// A pair run as two child processes of `me`, both on `cpu` (and `batch`): `pong` and
+/// `ping` are the subcommands (`pong`/`ping` or `udp-pong`/`udp-ping`).
+fn pair_on_cpu(
+    me: &Path,
+    a: &PingArgs,
+    (pong, ping): (&str, &str),
+    cpu: usize,
+    batch: bool,
+) -> anyhow::Result<Stats> {
+    let placed = |c: &mut Command| {
+        c.arg(format!("--cpu={cpu}"));
+        if batch {
+            c.arg("--batch");
+        }
+    };
+    let _p = spawn_ready({
+        let mut c = Command::new(me);
+        placed(&mut c);
+        c.arg(pong);
+        if a.best_effort && pong == "pong" {
+            c.arg("--best-effort");
+        }
+        c
+    })?;
+    let mut c = Command::new(me);
+    placed(&mut c);
+    let out = c.arg(ping).args(ping_flags(a)).output()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.lines()
+        .rev()
+        .find_map(|l| l.starts_with("STATS").then(|| Stats::parse(l)).flatten())
+        .with_context(|| format!("{ping} on CPU {cpu} printed no STATS line:\n{text}"))
+}
+
 fn bench(a: &PingArgs) -> anyhow::Result<()> {
     let me = std::env::current_exe()?;
     if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
@@ -518,6 +591,31 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
         format!("hoppy_ros <-> hoppy_ros, both polling {POLLING_SPIN_US} us (a busy core each)"),
         polling.clone(),
     ));
+
+    // Both processes on one CPU (each hand-off a context switch, never the wake-up of a
+    // halted CPU; what `hoppy run` does for its nodes), raw UDP placed the same way.
+    let one_cpu = hoppy_ros::scheduling::idlest_cpu(Duration::from_millis(50));
+    let pinned = match one_cpu {
+        Some(cpu) => {
+            let udp = pair_on_cpu(&me, a, ("udp-pong", "udp-ping"), cpu, false)?;
+            println!("{}", udp.line("udp-one-cpu"));
+            rows.push((format!("raw UDP, both on CPU {cpu}"), udp.clone()));
+            let ours = pair_on_cpu(&me, a, ("pong", "ping"), cpu, false)?;
+            println!("{}", ours.line("hoppy_ros-one-cpu"));
+            rows.push((format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}"), ours.clone()));
+            let batch = pair_on_cpu(&me, a, ("pong", "ping"), cpu, true)?;
+            println!("{}", batch.line("hoppy_ros-one-cpu-batch"));
+            rows.push((
+                format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}, SCHED_BATCH"),
+                batch.clone(),
+            ));
+            Some((udp, ours, batch))
+        }
+        None => {
+            println!("SKIP one-CPU rows (this process may run on one CPU only)");
+            None
+        }
+    };
 
     if let Some((py, script)) = python_peer() {
         let _p = spawn_ready({
@@ -560,11 +658,29 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
         polling.p50 / udp.p50,
         polling.p99
     );
+    if let Some((udp1, ours1, batch1)) = pinned {
+        println!(
+            "RATIO one CPU: hoppy_ros/udp p50 = {:.2} (against the free raw UDP: {:.2}), \
+             batch {:.2} ({:.2}); p99 {:.0} / {:.0} us",
+            ours1.p50 / udp1.p50,
+            ours1.p50 / udp.p50,
+            batch1.p50 / udp1.p50,
+            batch1.p50 / udp.p50,
+            ours1.p99,
+            batch1.p99
+        );
+    }
     Ok(())
 }
 
 fn main() -> anyhow::Result<()> {
     let cli = Cli::parse();
+    if let Some(cpu) = cli.cpu {
+        hoppy_ros::scheduling::pin_process(&[cpu])?;
+    }
+    if cli.batch {
+        hoppy_ros::scheduling::set_policy(hoppy_ros::scheduling::Policy::Batch)?;
+    }
     match cli.cmd {
         Cmd::Bench(a) => bench(&a),
         Cmd::Ping(a) => {

@@ -15,6 +15,7 @@ pub mod param_value;
 pub mod params;
 pub mod params_file;
 pub mod qos;
+pub mod scheduling;
 pub mod shutdown;
 mod spin;
 mod spin_backoff;

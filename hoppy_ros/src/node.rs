@@ -224,6 +224,43 @@ impl NodeBuilder {
                 }),
         )?;
         clock.set_use_sim_time(sim);
+        let allowed = crate::scheduling::allowed_cpus()?;
+        let cpu_affinity = params
+            .declare(
+                ParamDecl::new("cpu_affinity", Vec::<i64>::new())
+                    .description(
+                        "CPUs this node's process runs on, every thread of it (DDS included); \
+                         empty: wherever the kernel schedules it",
+                    )
+                    .constraints("CPUs this process may run on; set at start-up only")
+                    .read_only()
+                    .validate(move |cpus| crate::scheduling::check(cpus, &allowed)),
+            )?
+            .get();
+        if !cpu_affinity.is_empty() {
+            // Checked against the allowed CPUs by the declaration.
+            let cpus: Vec<usize> = cpu_affinity.iter().map(|&c| c as usize).collect();
+            let threads = crate::scheduling::pin_process(&cpus)?;
+            tracing::info!(?cpus, threads, "process pinned (cpu_affinity)");
+        }
+        let policy = params
+            .declare(
+                ParamDecl::new("scheduling_policy", "other".to_string())
+                    .description(
+                        "Linux scheduling policy of every thread of this node's process: \
+                         other (the default) or batch (a woken thread does not preempt \
+                         the one running: for a lockstep loop on one CPU)",
+                    )
+                    .constraints("other or batch; set at start-up only")
+                    .read_only()
+                    .validate(|p| p.parse::<crate::scheduling::Policy>().map(|_| ())),
+            )?
+            .get();
+        // Checked by the declaration.
+        if let Ok(crate::scheduling::Policy::Batch) = policy.parse() {
+            let threads = crate::scheduling::set_policy(crate::scheduling::Policy::Batch)?;
+            tracing::info!(threads, "scheduling policy batch");
+        }
 
         let mut node = Node {
             names,

@@ -1,6 +1,7 @@
 //! Child processes that do not outlive a failed test.
 
 use std::process::Child;
+use std::time::{Duration, Instant};
 
 /// A child process killed (SIGKILL) and reaped when dropped, unless it has already exited.
 ///
@@ -32,6 +33,49 @@ impl Drop for KillOnDrop {
     }
 }
 
+/// The parent of process `pid`, from `/proc/<pid>/stat`.
+fn parent_of(pid: u32) -> Option<u32> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // "pid (comm) state ppid ...": the command may contain spaces; split after the last ')'.
+    let rest = &stat[stat.rfind(')')? + 1..];
+    rest.split_whitespace().nth(1)?.parse().ok()
+}
+
+/// A descendant of `root` (up to 16 generations: `scripts/netns` and `unshare` sit between a
+/// test and the nodes it starts) whose executable is named `name`.
+pub fn descendant(root: u32, name: &str) -> Option<u32> {
+    let exe_name = |pid: u32| -> Option<String> {
+        let exe = std::fs::read_link(format!("/proc/{pid}/exe")).ok()?;
+        Some(exe.file_name()?.to_string_lossy().into_owned())
+    };
+    std::fs::read_dir("/proc").ok()?.find_map(|e| {
+        let pid: u32 = e.ok()?.file_name().to_str()?.parse().ok()?;
+        if exe_name(pid)? != name {
+            return None;
+        }
+        let mut p = pid;
+        for _ in 0..16 {
+            p = parent_of(p)?;
+            if p == root {
+                return Some(pid);
+            }
+        }
+        None
+    })
+}
+
+/// [`descendant`], waited for up to `timeout`; panics naming `name` if it does not appear.
+pub fn wait_for_descendant(root: u32, name: &str, timeout: Duration) -> u32 {
+    let deadline = Instant::now() + timeout;
+    loop {
+        if let Some(pid) = descendant(root, name) {
+            return pid;
+        }
+        assert!(Instant::now() < deadline, "{name} did not start");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -55,5 +99,19 @@ mod tests {
         drop(guard);
         // Reaped, not a zombie: the /proc entry is gone.
         assert!(!alive(pid), "sleep 30 survived the drop");
+    }
+
+    #[test]
+    fn a_grandchild_is_found_by_its_executable_name() {
+        let child = Command::new("sh")
+            .args(["-c", "sleep 30; true"])
+            .spawn()
+            .expect("sh");
+        let guard = KillOnDrop(child);
+        let root = guard.0.id();
+        let sleeper = wait_for_descendant(root, "sleep", Duration::from_secs(5));
+        assert_eq!(parent_of(sleeper), Some(root));
+        assert_eq!(descendant(root, "no_such_program"), None);
+        let _ = Command::new("kill").arg(sleeper.to_string()).status();
     }
 }

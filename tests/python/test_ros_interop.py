@@ -132,7 +132,8 @@ def test_parameters_list_get_set_describe(talker, dp):
     assert pc.wait_matched(), "parameter services discovered"
 
     listed = pc.call("list_parameters", prefixes=[], depth=0).result
-    assert set(listed.names) == {"count", "gain", "limits.hip", "mode", "rate", "use_sim_time"}
+    every_node = {"use_sim_time", "cpu_affinity", "scheduling_policy"}
+    assert set(listed.names) == {"count", "gain", "limits.hip", "mode", "rate"} | every_node
     assert listed.prefixes == ["limits"]
     assert pc.call("list_parameters", prefixes=["limits"], depth=1).result.names == ["limits.hip"]
 
@@ -140,6 +141,10 @@ def test_parameters_list_get_set_describe(talker, dp):
     assert [v.type for v in got] == [3, 4, 8, 0]
     assert [_value(v) for v in got[:3]] == [1.5, "sim", [-1.0, 1.0]]
     assert pc.call("get_parameter_types", names=["rate", "count", "nope"]).types == [3, 2, 0]
+    # Node-wide: an integer array (ros2_control's cpu_affinity) and a string, start-up only.
+    assert pc.call("get_parameter_types", names=["cpu_affinity", "scheduling_policy"]).types == [7, 4]
+    got = pc.call("get_parameters", names=["scheduling_policy"]).values
+    assert _value(got[0]) == "other"
 
     def set_one(name, value):
         return pc.call("set_parameters", parameters=[rp.Parameter(name=name, value=value)]).results[0]
@@ -157,12 +162,14 @@ def test_parameters_list_get_set_describe(talker, dp):
         "unknown": set_one("nope", rp.ParameterValue(type=1, bool_value=True)),
         "step": set_one("count", rp.ParameterValue(type=2, integer_value=11)),
         "sim time": set_one("use_sim_time", rp.ParameterValue(type=1, bool_value=True)),
+        "policy": set_one("scheduling_policy", rp.ParameterValue(type=4, string_value="batch")),
         "bad type code": set_one("gain", rp.ParameterValue(type=42, double_value=1.0)),
     }
     for what, r in rejected.items():
         assert not r.successful and r.reason, what
     assert "7 is not allowed" in rejected["validator"].reason
     assert "read-only" in rejected["read-only"].reason
+    assert "read-only" in rejected["policy"].reason
     assert "not declared" in rejected["unknown"].reason
     assert "type code 42" in rejected["bad type code"].reason
     assert _value(pc.call("get_parameters", names=["gain"]).values[0]) == 2.5, "unchanged"

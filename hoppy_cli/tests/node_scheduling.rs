@@ -1,0 +1,139 @@
+//! Where the nodes' threads run: `hoppy run` puts the simulator and the controller on one
+//! CPU (`--cpu auto`), as `batch` in lockstep, through the nodes' `cpu_affinity` and
+//! `scheduling_policy` parameters; every thread of each node follows, RustDDS's included.
+//! Bad values stop a node with an error that names them.
+//!
+//! DDS traffic stays in a private network namespace (`scripts/netns`).
+
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+use hoppy_test_support::{netns_command, wait_for_descendant, KillOnDrop};
+
+/// `SCHED_BATCH` in `/proc/<pid>/task/<tid>/stat`'s policy field.
+const SCHED_BATCH: u32 = 3;
+
+/// A thread's name, CPUs allowed (as `/proc` lists them: `1`, `0-1`) and scheduling policy.
+type Thread = (String, String, u32);
+
+/// Every thread of `pid`.
+fn threads(pid: u32) -> Vec<Thread> {
+    let Ok(dir) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+        return Vec::new();
+    };
+    dir.filter_map(|e| {
+        let task = e.ok()?.path();
+        let status = std::fs::read_to_string(task.join("status")).ok()?;
+        let field = |key: &str| {
+            status
+                .lines()
+                .find_map(|l| l.strip_prefix(key))
+                .map(|v| v.trim().to_string())
+        };
+        let stat = std::fs::read_to_string(task.join("stat")).ok()?;
+        // Fields after "(comm)"; policy is field 41 of proc(5), and this list starts at 3.
+        let rest = &stat[stat.rfind(')')? + 1..];
+        let policy = rest.split_whitespace().nth(41 - 3)?.parse().ok()?;
+        Some((field("Name:")?, field("Cpus_allowed_list:")?, policy))
+    })
+    .collect()
+}
+
+/// Waits until every thread of `pid`, RustDDS's among them, satisfies `ok`; the last view
+/// of the threads otherwise.
+fn settled(pid: u32, ok: impl Fn(&Thread) -> bool) -> Result<Vec<Thread>, Vec<Thread>> {
+    let deadline = Instant::now() + Duration::from_secs(15);
+    loop {
+        let t = threads(pid);
+        if t.iter().any(|(name, ..)| name.starts_with("RustDDS")) && t.iter().all(&ok) {
+            return Ok(t);
+        }
+        if Instant::now() > deadline {
+            return Err(t);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// `hoppy run` with `args`; bounded runs, so that nodes orphaned by a failed test end too.
+fn start_run(args: &[&str]) -> KillOnDrop {
+    KillOnDrop(
+        netns_command(env!("CARGO_BIN_EXE_hoppy"))
+            .arg("run")
+            .args(args)
+            .args(["--timeout", "120"])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("hoppy run"),
+    )
+}
+
+#[test]
+fn hoppy_run_puts_both_nodes_on_one_cpu_and_batches_lockstep() {
+    let mut run = start_run(&["--duration", "60"]);
+    let root = run.0.id();
+    let start = Duration::from_secs(20);
+    let sim = wait_for_descendant(root, "hoppy_sim_node", start);
+    let ctrl = wait_for_descendant(root, "hoppy_controller_node", start);
+    let one_cpu_batch =
+        |(_, cpus, policy): &Thread| !cpus.contains([',', '-']) && *policy == SCHED_BATCH;
+    let sim_threads = settled(sim, one_cpu_batch).unwrap_or_else(|t| panic!("sim: {t:?}"));
+    let ctrl_threads = settled(ctrl, one_cpu_batch).unwrap_or_else(|t| panic!("ctrl: {t:?}"));
+    let cpu = &sim_threads[0].1;
+    assert!(
+        sim_threads.iter().chain(&ctrl_threads).all(|t| &t.1 == cpu),
+        "not all on CPU {cpu}: {sim_threads:?} {ctrl_threads:?}"
+    );
+    assert!(run.0.wait().expect("hoppy run").success());
+}
+
+#[test]
+fn realtime_keeps_the_default_policy_and_cpu_none_leaves_the_cpus_alone() {
+    let allowed = hoppy_ros::scheduling::allowed_cpus().expect("affinity");
+    let mut run = start_run(&["--stepping", "realtime", "--duration", "3"]);
+    let sim = wait_for_descendant(run.0.id(), "hoppy_sim_node", Duration::from_secs(20));
+    let pinned_default = |(_, cpus, policy): &Thread| {
+        (allowed.len() < 2 || !cpus.contains([',', '-'])) && *policy == 0
+    };
+    settled(sim, pinned_default).unwrap_or_else(|t| panic!("realtime sim: {t:?}"));
+    assert!(run.0.wait().expect("hoppy run").success());
+
+    let mut run = start_run(&["--cpu", "none", "--duration", "60"]);
+    let ctrl = wait_for_descendant(run.0.id(), "hoppy_controller_node", Duration::from_secs(20));
+    // Unpinned: the whole allowed set. Wait for the RustDDS threads, then judge every one.
+    let t = settled(ctrl, |_| true).unwrap_or_else(|t| panic!("ctrl: {t:?}"));
+    let full = threads(std::process::id())[0].1.clone();
+    assert!(
+        t.iter()
+            .all(|(_, cpus, policy)| *cpus == full && *policy == 0),
+        "{t:?}"
+    );
+    assert!(run.0.wait().expect("hoppy run").success());
+}
+
+#[test]
+fn bad_cpu_or_policy_values_stop_the_node_naming_them() {
+    let ctrl =
+        std::path::Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_controller_node");
+    for (param, expect) in [
+        ("cpu_affinity:=[4096]", "CPU 4096"),
+        ("cpu_affinity:=[-1]", "CPU -1"),
+        ("scheduling_policy:=fifo", "other or batch"),
+    ] {
+        let out = netns_command(&ctrl)
+            .args(["--ros-args", "-p", param])
+            .output()
+            .expect("hoppy_controller_node");
+        let err = String::from_utf8_lossy(&out.stderr);
+        let name = param.split(':').next().unwrap_or_default();
+        assert!(!out.status.success(), "{param} accepted");
+        assert!(err.contains(name) && err.contains(expect), "{param}: {err}");
+    }
+    let out = netns_command(env!("CARGO_BIN_EXE_hoppy"))
+        .args(["run", "--cpu", "4096"])
+        .output()
+        .expect("hoppy run");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && err.contains("--cpu 4096"), "{err}");
+}

@@ -1,0 +1,285 @@
+//! Where and how a node's threads are scheduled: the `cpu_affinity` parameter of every node
+//! (an integer array, as ros2_control's controller manager has; empty: wherever the kernel
+//! puts them) and `scheduling_policy` (`other`, Linux's default, or `batch`).
+//!
+//! Why a node would want them: a lockstep loop, and a realtime step once its sample is out,
+//! is one chain of threads (the simulator, its DDS event loop, the controller's event loop,
+//! the controller, back), each woken by the one before. Spread over the cores, each hand-off
+//! can wake a halted CPU; this VM halts idle vCPUs at once, and waking one costs more than
+//! the hand-off. On one CPU each hand-off is a context switch. And a thread woken on the CPU
+//! of its waker preempts it: the controller's DDS thread, woken by the simulator's `/contact`,
+//! ran before the simulator had sent `/joint_states`, and was woken again for it. A
+//! `SCHED_BATCH` thread does not preempt the thread that wakes it, so each node finishes what
+//! it is sending before the other runs. Measured (hoppy_cli/LOOP.md): lockstep 12.7-13.7x
+//! real time spread over the cores, 20.4-20.8x on one CPU, 27.5-28x on one CPU with both
+//! nodes `batch`.
+//!
+//! Both apply to every thread of the process, those already running (RustDDS's) and, by
+//! inheritance, those started later.
+
+use std::time::Duration;
+
+use crate::error::{Result, RosError};
+
+/// The CPUs this process may run on (its affinity mask), in increasing order.
+pub fn allowed_cpus() -> Result<Vec<usize>> {
+    // SAFETY: cpu_set_t is plain data; zeroed is the empty set.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    // SAFETY: the pointer and size describe `set`, which lives for the call.
+    let rc =
+        unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) };
+    if rc != 0 {
+        return Err(io_err(
+            "reading the CPU affinity",
+            std::io::Error::last_os_error(),
+        ));
+    }
+    // SAFETY: CPU_ISSET reads `set` for indices below CPU_SETSIZE.
+    Ok((0..libc::CPU_SETSIZE as usize)
+        .filter(|&c| unsafe { libc::CPU_ISSET(c, &set) })
+        .collect())
+}
+
+/// Checks a `cpu_affinity` value: every entry a CPU this process may run on. `Err` names the
+/// first one that is not, and the ones that are.
+pub fn check(cpus: &[i64], allowed: &[usize]) -> std::result::Result<(), String> {
+    for &c in cpus {
+        if !usize::try_from(c).is_ok_and(|c| allowed.contains(&c)) {
+            return Err(format!(
+                "CPU {c} is not one this process may run on (allowed: {allowed:?})"
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// Pins every thread of this process to `cpus` (which must be allowed, see [`check`]);
+/// returns how many threads were pinned.
+pub fn pin_process(cpus: &[usize]) -> Result<usize> {
+    // SAFETY: as in allowed_cpus.
+    let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+    for &c in cpus {
+        if c >= libc::CPU_SETSIZE as usize {
+            return Err(io_err(
+                &format!("pinning to CPU {c}"),
+                std::io::Error::from(std::io::ErrorKind::InvalidInput),
+            ));
+        }
+        // SAFETY: c < CPU_SETSIZE.
+        unsafe { libc::CPU_SET(c, &mut set) };
+    }
+    for_each_thread(&format!("pinning to CPUs {cpus:?}"), |tid| {
+        // SAFETY: the pointer and size describe `set`.
+        unsafe { libc::sched_setaffinity(tid, std::mem::size_of::<libc::cpu_set_t>(), &set) }
+    })
+}
+
+/// A Linux scheduling policy that needs no privilege.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Policy {
+    /// `SCHED_OTHER`, the default.
+    Other,
+    /// `SCHED_BATCH`: a woken thread does not preempt the one running.
+    Batch,
+}
+
+impl std::str::FromStr for Policy {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "other" => Ok(Policy::Other),
+            "batch" => Ok(Policy::Batch),
+            _ => Err(format!("expected other or batch, got {s:?}")),
+        }
+    }
+}
+
+/// Puts every thread of this process under `policy` (nice values are kept); returns how many
+/// threads.
+pub fn set_policy(policy: Policy) -> Result<usize> {
+    let code = match policy {
+        Policy::Other => libc::SCHED_OTHER,
+        Policy::Batch => libc::SCHED_BATCH,
+    };
+    let param = libc::sched_param { sched_priority: 0 };
+    for_each_thread(
+        &format!("setting the scheduling policy {policy:?}"),
+        |tid| {
+            // SAFETY: `param` lives for the call.
+            unsafe { libc::sched_setscheduler(tid, code, &param) }
+        },
+    )
+}
+
+/// Runs `apply` (a syscall returning 0 or -1 with errno) on every thread of this process.
+fn for_each_thread(what: &str, apply: impl Fn(libc::pid_t) -> libc::c_int) -> Result<usize> {
+    let mut done = std::collections::HashSet::new();
+    // A thread started by one not yet done, while we go through the list, would be missed:
+    // go again until a pass finds no new thread.
+    for _ in 0..5 {
+        let mut new = 0;
+        for tid in threads()? {
+            if done.contains(&tid) {
+                continue;
+            }
+            if apply(tid) != 0 {
+                let e = std::io::Error::last_os_error();
+                // The thread ended between the listing and the call.
+                if e.raw_os_error() == Some(libc::ESRCH) {
+                    continue;
+                }
+                return Err(io_err(&format!("{what} (thread {tid})"), e));
+            }
+            done.insert(tid);
+            new += 1;
+        }
+        if new == 0 {
+            break;
+        }
+    }
+    Ok(done.len())
+}
+
+/// The allowed CPU that was idle the longest over `sample` (from `/proc/stat`), for a loop
+/// that is to be pinned to one CPU; `None` when this process may run on one CPU only (nothing
+/// to choose) or `/proc/stat` cannot be read.
+pub fn idlest_cpu(sample: Duration) -> Option<usize> {
+    let allowed = allowed_cpus().ok()?;
+    if allowed.len() < 2 {
+        return None;
+    }
+    let before = std::fs::read_to_string("/proc/stat").ok()?;
+    std::thread::sleep(sample);
+    let after = std::fs::read_to_string("/proc/stat").ok()?;
+    let (before, after) = (idle_ticks(&before), idle_ticks(&after));
+    allowed
+        .iter()
+        .filter_map(|&c| {
+            let b = before.iter().find(|(cpu, _)| *cpu == c)?.1;
+            let a = after.iter().find(|(cpu, _)| *cpu == c)?.1;
+            Some((c, a.saturating_sub(b)))
+        })
+        // The most idle ticks; of equals, the highest CPU (CPU 0 takes most interrupts).
+        .max_by_key(|&(c, idle)| (idle, c))
+        .map(|(c, _)| c)
+}
+
+/// (cpu, idle + iowait ticks) of each `cpuN` line of `/proc/stat`.
+fn idle_ticks(stat: &str) -> Vec<(usize, u64)> {
+    stat.lines()
+        .filter_map(|line| {
+            let mut fields = line.split_whitespace();
+            let cpu = fields.next()?.strip_prefix("cpu")?.parse().ok()?;
+            let ticks: Vec<u64> = fields.filter_map(|f| f.parse().ok()).collect();
+            // user nice system idle iowait ...
+            Some((cpu, ticks.get(3)? + ticks.get(4).copied().unwrap_or(0)))
+        })
+        .collect()
+}
+
+fn threads() -> Result<Vec<libc::pid_t>> {
+    let dir = std::fs::read_dir("/proc/self/task")
+        .map_err(|e| io_err("listing this process's threads", e))?;
+    Ok(dir
+        .filter_map(|e| e.ok()?.file_name().to_str()?.parse().ok())
+        .collect())
+}
+
+fn io_err(what: &str, source: std::io::Error) -> RosError {
+    RosError::Io {
+        what: what.to_string(),
+        source,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn affinity_of(tid: libc::pid_t) -> Vec<usize> {
+        let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
+        let rc = unsafe {
+            libc::sched_getaffinity(tid, std::mem::size_of::<libc::cpu_set_t>(), &mut set)
+        };
+        assert_eq!(rc, 0);
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| unsafe { libc::CPU_ISSET(c, &set) })
+            .collect()
+    }
+
+    #[test]
+    fn check_names_the_cpu_that_is_not_allowed() {
+        assert!(check(&[], &[0, 1]).is_ok());
+        assert!(check(&[1, 0], &[0, 1]).is_ok());
+        let e = check(&[0, 3], &[0, 1]).unwrap_err();
+        assert!(e.contains("CPU 3") && e.contains("[0, 1]"), "{e}");
+        assert!(check(&[-1], &[0, 1]).unwrap_err().contains("CPU -1"));
+    }
+
+    #[test]
+    fn policy_names_are_linux_ones_and_others_are_refused() {
+        assert_eq!("other".parse(), Ok(Policy::Other));
+        assert_eq!("batch".parse(), Ok(Policy::Batch));
+        assert!("fifo"
+            .parse::<Policy>()
+            .unwrap_err()
+            .contains("other or batch"));
+    }
+
+    #[test]
+    fn idle_ticks_reads_the_per_cpu_lines_only() {
+        let stat = "cpu  10 0 5 100 7 0 0 0 0 0\n\
+                    cpu0 4 0 2 60 3 0 0 0 0 0\n\
+                    cpu1 6 0 3 40 4 0 0 0 0 0\n\
+                    intr 12345\n";
+        assert_eq!(idle_ticks(stat), vec![(0, 63), (1, 44)]);
+    }
+
+    // Runs in a child process: pinning the test harness itself would pin the other tests.
+    #[test]
+    fn pins_and_batches_every_thread_running_and_started_later() {
+        if std::env::var_os("HOPPY_AFFINITY_CHILD").is_none() {
+            let exe = std::env::current_exe().unwrap();
+            let out = std::process::Command::new(exe)
+                .args([
+                    "--exact",
+                    "scheduling::tests::pins_and_batches_every_thread_running_and_started_later",
+                    "--nocapture",
+                ])
+                .env("HOPPY_AFFINITY_CHILD", "1")
+                .output()
+                .unwrap();
+            let stdout = String::from_utf8_lossy(&out.stdout);
+            assert!(
+                out.status.success() && stdout.contains("1 passed"),
+                "child: {stdout}"
+            );
+            return;
+        }
+        let allowed = allowed_cpus().unwrap();
+        let target = *allowed.last().unwrap();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let (stop_tx, stop_rx) = std::sync::mpsc::channel::<()>();
+        let early = std::thread::spawn(move || {
+            tx.send(unsafe { libc::gettid() }).unwrap();
+            stop_rx.recv().unwrap();
+        });
+        let early_tid = rx.recv().unwrap();
+        let n = pin_process(&[target]).unwrap();
+        assert!(n >= 2, "pinned {n} threads");
+        assert_eq!(affinity_of(early_tid), vec![target]);
+        assert_eq!(affinity_of(0), vec![target]);
+        let late = std::thread::spawn(|| affinity_of(0)).join().unwrap();
+        assert_eq!(late, vec![target]);
+        assert!(set_policy(Policy::Batch).unwrap() >= 2);
+        assert_eq!(
+            unsafe { libc::sched_getscheduler(early_tid) },
+            libc::SCHED_BATCH
+        );
+        let late = std::thread::spawn(|| unsafe { libc::sched_getscheduler(0) });
+        assert_eq!(late.join().unwrap(), libc::SCHED_BATCH);
+        stop_tx.send(()).unwrap();
+        early.join().unwrap();
+        assert!(pin_process(&[libc::CPU_SETSIZE as usize]).is_err());
+    }
+}
