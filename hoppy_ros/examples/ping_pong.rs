@@ -602,7 +602,10 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
             rows.push((format!("raw UDP, both on CPU {cpu}"), udp.clone()));
             let ours = pair_on_cpu(&me, a, ("pong", "ping"), cpu, false)?;
             println!("{}", ours.line("hoppy_ros-one-cpu"));
-            rows.push((format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}"), ours.clone()));
+            rows.push((
+                format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}"),
+                ours.clone(),
+            ));
             let batch = pair_on_cpu(&me, a, ("pong", "ping"), cpu, true)?;
             println!("{}", batch.line("hoppy_ros-one-cpu-batch"));
             rows.push((
