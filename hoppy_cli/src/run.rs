@@ -73,7 +73,8 @@ pub struct RunArgs {
     #[arg(long, value_name = "SECONDS")]
     pub spin_wait: Option<f64>,
     /// Run the simulator and the controller on one CPU (the nodes' `cpu_affinity`): `auto`
-    /// picks the idlest CPU this process may use (nothing to pin on a one-CPU machine), `none`
+    /// picks the idlest CPU this process may use (of near-equals, one by process id; nothing
+    /// to pin on a one-CPU machine), `none`
     /// leaves them to the kernel, a number names the CPU. Each step is one chain of hand-offs
     /// between the two nodes' threads; on one CPU none of them waits for a halted CPU to wake.
     /// In lockstep the pinned nodes also run `scheduling_policy:=batch` (`--sim-param` and
@@ -407,7 +408,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         .unwrap_or_else(|| if args.view { "realtime" } else { "lockstep" }.to_string());
     let allowed = hoppy_ros::scheduling::allowed_cpus()?;
     let cpu = cpu_choice(&args.cpu, &allowed, || {
-        hoppy_ros::scheduling::idlest_cpu(CPU_SAMPLE)
+        hoppy_ros::scheduling::idlest_cpu(CPU_SAMPLE, std::process::id() as usize)
     })?;
     let spin_wait = spin_wait(args.spin_wait, &stepping, cpu.is_some())?;
     if hops == Some(0) && !args.view {
@@ -759,7 +760,7 @@ mod tests {
     fn cpu_choice_pins_to_the_idlest_or_the_named_cpu_and_refuses_others() {
         let two = [0, 1];
         assert_eq!(cpu_choice("auto", &two, || Some(0)).unwrap(), Some(0));
-        // No idle figures: the last allowed CPU (CPU 0 takes most interrupts).
+        // No idle figures: the last allowed CPU.
         assert_eq!(cpu_choice("auto", &two, || None).unwrap(), Some(1));
         let one_cpu = cpu_choice("auto", &[3], || panic!("nothing to choose"));
         assert_eq!(one_cpu.unwrap(), None);

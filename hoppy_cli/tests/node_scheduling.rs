@@ -55,10 +55,13 @@ fn settled(pid: u32, ok: impl Fn(&Thread) -> bool) -> Result<Vec<Thread>, Vec<Th
     }
 }
 
-/// `hoppy run` with `args`; bounded runs, so that nodes orphaned by a failed test end too.
-fn start_run(args: &[&str]) -> KillOnDrop {
+/// `hoppy run` with `args` on its own DDS domain (the tests run in parallel, in one network
+/// namespace under `scripts/test`); bounded runs, so that nodes orphaned by a failed test end
+/// too.
+fn start_run(domain: u32, args: &[&str]) -> KillOnDrop {
     KillOnDrop(
         netns_command(env!("CARGO_BIN_EXE_hoppy"))
+            .env("ROS_DOMAIN_ID", domain.to_string())
             .arg("run")
             .args(args)
             .args(["--timeout", "120"])
@@ -71,7 +74,7 @@ fn start_run(args: &[&str]) -> KillOnDrop {
 
 #[test]
 fn hoppy_run_puts_both_nodes_on_one_cpu_and_batches_lockstep() {
-    let mut run = start_run(&["--duration", "60"]);
+    let mut run = start_run(71, &["--duration", "60"]);
     let root = run.0.id();
     let start = Duration::from_secs(20);
     let sim = wait_for_descendant(root, "hoppy_sim_node", start);
@@ -91,7 +94,7 @@ fn hoppy_run_puts_both_nodes_on_one_cpu_and_batches_lockstep() {
 #[test]
 fn realtime_keeps_the_default_policy_and_cpu_none_leaves_the_cpus_alone() {
     let allowed = hoppy_ros::scheduling::allowed_cpus().expect("affinity");
-    let mut run = start_run(&["--stepping", "realtime", "--duration", "3"]);
+    let mut run = start_run(72, &["--stepping", "realtime", "--duration", "3"]);
     let sim = wait_for_descendant(run.0.id(), "hoppy_sim_node", Duration::from_secs(20));
     let pinned_default = |(_, cpus, policy): &Thread| {
         (allowed.len() < 2 || !cpus.contains([',', '-'])) && *policy == 0
@@ -99,7 +102,7 @@ fn realtime_keeps_the_default_policy_and_cpu_none_leaves_the_cpus_alone() {
     settled(sim, pinned_default).unwrap_or_else(|t| panic!("realtime sim: {t:?}"));
     assert!(run.0.wait().expect("hoppy run").success());
 
-    let mut run = start_run(&["--cpu", "none", "--duration", "60"]);
+    let mut run = start_run(73, &["--cpu", "none", "--duration", "60"]);
     let ctrl = wait_for_descendant(run.0.id(), "hoppy_controller_node", Duration::from_secs(20));
     // Unpinned: the whole allowed set. Wait for the RustDDS threads, then judge every one.
     let t = settled(ctrl, |_| true).unwrap_or_else(|t| panic!("ctrl: {t:?}"));
@@ -122,6 +125,7 @@ fn bad_cpu_or_policy_values_stop_the_node_naming_them() {
         ("scheduling_policy:=fifo", "other or batch"),
     ] {
         let out = netns_command(&ctrl)
+            .env("ROS_DOMAIN_ID", "74")
             .args(["--ros-args", "-p", param])
             .output()
             .expect("hoppy_controller_node");
@@ -131,6 +135,7 @@ fn bad_cpu_or_policy_values_stop_the_node_naming_them() {
         assert!(err.contains(name) && err.contains(expect), "{param}: {err}");
     }
     let out = netns_command(env!("CARGO_BIN_EXE_hoppy"))
+        .env("ROS_DOMAIN_ID", "74")
         .args(["run", "--cpu", "4096"])
         .output()
         .expect("hoppy run");

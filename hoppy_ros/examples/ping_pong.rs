@@ -594,7 +594,7 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
 
     // Both processes on one CPU (each hand-off a context switch, never the wake-up of a
     // halted CPU; what `hoppy run` does for its nodes), raw UDP placed the same way.
-    let one_cpu = hoppy_ros::scheduling::idlest_cpu(Duration::from_millis(50));
+    let one_cpu = hoppy_ros::scheduling::idlest_cpu(Duration::from_millis(50), 0);
     let pinned = match one_cpu {
         Some(cpu) => {
             let udp = pair_on_cpu(&me, a, ("udp-pong", "udp-ping"), cpu, false)?;

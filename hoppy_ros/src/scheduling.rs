@@ -142,8 +142,10 @@ fn for_each_thread(what: &str, apply: impl Fn(libc::pid_t) -> libc::c_int) -> Re
 
 /// The allowed CPU that was idle the longest over `sample` (from `/proc/stat`), for a loop
 /// that is to be pinned to one CPU; `None` when this process may run on one CPU only (nothing
-/// to choose) or `/proc/stat` cannot be read.
-pub fn idlest_cpu(sample: Duration) -> Option<usize> {
+/// to choose) or `/proc/stat` cannot be read. CPUs within 10 % of the idlest count as equal,
+/// and `spread` (a process id) chooses among them: runs started together (tests in
+/// parallel) would otherwise all see the same idle CPUs and pile onto one.
+pub fn idlest_cpu(sample: Duration, spread: usize) -> Option<usize> {
     let allowed = allowed_cpus().ok()?;
     if allowed.len() < 2 {
         return None;
@@ -152,16 +154,27 @@ pub fn idlest_cpu(sample: Duration) -> Option<usize> {
     std::thread::sleep(sample);
     let after = std::fs::read_to_string("/proc/stat").ok()?;
     let (before, after) = (idle_ticks(&before), idle_ticks(&after));
-    allowed
+    let idle: Vec<(usize, u64)> = allowed
         .iter()
         .filter_map(|&c| {
             let b = before.iter().find(|(cpu, _)| *cpu == c)?.1;
             let a = after.iter().find(|(cpu, _)| *cpu == c)?.1;
             Some((c, a.saturating_sub(b)))
         })
-        // The most idle ticks; of equals, the highest CPU (CPU 0 takes most interrupts).
-        .max_by_key(|&(c, idle)| (idle, c))
-        .map(|(c, _)| c)
+        .collect();
+    choose_idlest(&idle, spread)
+}
+
+/// Of (cpu, idle ticks), one of those within 10 % of the most idle, by `spread`.
+fn choose_idlest(idle: &[(usize, u64)], spread: usize) -> Option<usize> {
+    let most = idle.iter().map(|&(_, t)| t).max()?;
+    let mut near: Vec<usize> = idle
+        .iter()
+        .filter(|&&(_, t)| t * 10 >= most * 9)
+        .map(|&(c, _)| c)
+        .collect();
+    near.sort_unstable();
+    near.get(spread % near.len()).copied()
 }
 
 /// (cpu, idle + iowait ticks) of each `cpuN` line of `/proc/stat`.
@@ -224,6 +237,17 @@ mod tests {
             .parse::<Policy>()
             .unwrap_err()
             .contains("other or batch"));
+    }
+
+    #[test]
+    fn the_idlest_cpu_wins_and_near_ties_are_spread() {
+        // A busy CPU 1 (a running loop): CPU 0 or 2 whatever the spread.
+        let idle = [(0, 5), (1, 0), (2, 5)];
+        let chosen: Vec<_> = (0..4).map(|k| choose_idlest(&idle, k).unwrap()).collect();
+        assert_eq!(chosen, [0, 2, 0, 2]);
+        assert_eq!(choose_idlest(&[(0, 100), (1, 89)], 1), Some(0));
+        assert_eq!(choose_idlest(&[(3, 100), (1, 91)], 1), Some(3));
+        assert_eq!(choose_idlest(&[], 0), None);
     }
 
     #[test]

@@ -156,8 +156,13 @@ def test_recorder_killed_mid_run_leaves_a_readable_bag(tmp_path: Path) -> None:
     domain = 80 + os.getpid() % 40
     bag = tmp_path / "bag"
     rec = start_recorder(bag, domain)
+    # Long enough to outlast the recorder's first commit (about 1 s) and the kill: lockstep
+    # runs at 20-28x real time here since session 19, and 40 hops had ended by then. Long
+    # enough, too, for the killed recorder's unacknowledged samples to fill the writers' send
+    # windows (8192 samples) well before its lease runs out: before RustDDS patch 7 the
+    # controller's publish then failed and the run died.
     run = subprocess.Popen(
-        [str(binary("hoppy")), "run", "--hops", "40", "--format", "csv", "--timeout", "120"],
+        [str(binary("hoppy")), "run", "--hops", "600", "--format", "csv", "--timeout", "120"],
         env=env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     try:
