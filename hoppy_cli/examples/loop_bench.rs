@@ -6,12 +6,15 @@
 //!   shutdown included), the round trip per step (p50/p99/max: publishing the sample of step
 //!   k until the command stamped k is received), and the CPU time of all processes per
 //!   simulated second;
-//! - realtime: command latency p50/p99/max, commands over 1 ms, missed/late/overruns.
+//! - realtime: command latency p50/p99/max, commands over 1 ms, missed/late/overruns;
+//! - jitter: the machine's own floor for a 1 kHz loop (a sleeping and a spinning loop pinned
+//!   to one CPU, no DDS).
 //!
 //! ```sh
 //! cargo build --release --bins --examples -p hoppy_cli -p hoppy_sim_node -p hoppy_controller_node
 //! target/release/examples/loop_bench lockstep --runs 5 --hops 20
 //! target/release/examples/loop_bench realtime --duration 60
+//! target/release/examples/loop_bench jitter --duration 10
 //! ```
 //!
 //! DDS traffic stays in a private network namespace: outside one, the bench re-runs itself
@@ -21,7 +24,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 use std::process::Command;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use clap::{Parser, Subcommand};
@@ -52,6 +55,18 @@ enum Cmd {
         duration: f64,
         #[command(flatten)]
         run: RunOptions,
+    },
+    /// What this machine alone does to a 1 kHz loop (no DDS, no simulator): a thread pinned
+    /// to one CPU that sleeps to each 1 ms tick, then one that only spins, counting the ticks
+    /// it wakes more than 1 ms late and the gaps longer than 1 ms. The floor under
+    /// realtime's late commands.
+    Jitter {
+        /// Seconds for each of the two loops.
+        #[arg(long, default_value_t = 10.0)]
+        duration: f64,
+        /// CPU to pin the loops to (default: the idlest).
+        #[arg(long)]
+        cpu: Option<usize>,
     },
 }
 
@@ -90,6 +105,10 @@ fn main() -> Result<()> {
         return reexec_in_netns();
     }
     let cli = Cli::parse();
+    if let Cmd::Jitter { duration, cpu } = cli.cmd {
+        println!("{}", machine_line());
+        return jitter(duration, cpu);
+    }
     let hoppy = bin_dir()?.join("hoppy");
     for exe in ["hoppy", "hoppy_sim_node", "hoppy_controller_node"] {
         let p = bin_dir()?.join(exe);
@@ -104,6 +123,7 @@ fn main() -> Result<()> {
     match cli.cmd {
         Cmd::Lockstep { runs, hops, run } => lockstep(&hoppy, runs, hops, &run),
         Cmd::Realtime { duration, run } => realtime(&hoppy, duration, &run),
+        Cmd::Jitter { .. } => unreachable!("handled above"),
     }
 }
 
@@ -314,6 +334,65 @@ fn realtime(hoppy: &PathBuf, duration: f64, run: &RunOptions) -> Result<()> {
         f.get("missed").map_or("?", String::as_str),
         f.get("late").map_or("?", String::as_str),
         f.get("overruns").map_or("?", String::as_str),
+    );
+    Ok(())
+}
+
+/// `jitter`: a sleeping and a spinning 1 kHz loop on one CPU.
+fn jitter(duration: f64, cpu: Option<usize>) -> Result<()> {
+    let cpu = match cpu {
+        Some(c) => c,
+        None => hoppy_ros::scheduling::idlest_cpu(Duration::from_millis(50), 0).unwrap_or(0),
+    };
+    hoppy_ros::scheduling::pin_process(&[cpu]).context("pinning the loops")?;
+    let period = Duration::from_millis(1);
+    let run_for = Duration::from_secs_f64(duration);
+
+    // Sleep to each tick, as the realtime simulator does once a step's command is in.
+    let (mut ticks, mut late, mut worst) = (0u64, 0u64, Duration::ZERO);
+    let start = Instant::now();
+    let mut next = start;
+    while start.elapsed() < run_for {
+        next += period;
+        let now = Instant::now();
+        if next > now {
+            std::thread::sleep(next - now);
+        }
+        let behind = Instant::now().saturating_duration_since(next);
+        ticks += 1;
+        worst = worst.max(behind);
+        if behind > period {
+            late += 1;
+            next = Instant::now(); // start afresh, as the simulator drops a backlog
+        }
+    }
+    println!(
+        "sleeping loop on CPU {cpu}: {ticks} ticks, {late} woke more than 1 ms late, worst {:.2} ms",
+        worst.as_secs_f64() * 1e3
+    );
+
+    // Spin without ever sleeping: the CPU never halts, so what is left is the time the
+    // thread loses its CPU (kernel threads, interrupts, the hypervisor).
+    let (mut gaps, mut worst_gap) = (0u64, Duration::ZERO);
+    let start = Instant::now();
+    let mut last = start;
+    while last.duration_since(start) < run_for {
+        let now = Instant::now();
+        let gap = now - last;
+        worst_gap = worst_gap.max(gap);
+        if gap > period {
+            gaps += 1;
+        }
+        last = now;
+    }
+    println!(
+        "spinning loop on CPU {cpu}: {gaps} gaps longer than 1 ms, worst {:.2} ms",
+        worst_gap.as_secs_f64() * 1e3
+    );
+    println!(
+        "RESULT jitter cpu={cpu} sleep_late_per_s={:.2} spin_gaps_per_s={:.2}",
+        late as f64 / duration,
+        gaps as f64 / duration
     );
     Ok(())
 }
