@@ -346,6 +346,11 @@ pub struct Subscription<T: RosMessage> {
     spin_backoff: Mutex<SpinBackoff>,
 }
 
+/// Waits shorter than this get the deadline timer. mio rounds a poll's timeout up to whole
+/// milliseconds, which is no matter for a longer wait (a 20 ms lockstep resend wait ending at
+/// 21 ms), and arming the timer is a syscall on every wait of every lockstep step.
+const PRECISE_WAIT_BELOW: Duration = Duration::from_millis(10);
+
 const SUB_TOKEN: mio::Token = mio::Token(0);
 const TIMER_TOKEN: mio::Token = mio::Token(1);
 
@@ -383,8 +388,9 @@ impl<T: RosMessage> Subscription<T> {
     }
 
     /// Waits up to `timeout` for a sample (blocking on the DDS reader's event, no polling
-    /// loop). Returns `Ok(None)` on timeout, at the deadline to within the scheduler's
-    /// wake-up latency (a timerfd, not the poll's whole-millisecond timeout).
+    /// loop). Returns `Ok(None)` on timeout: a wait under 10 ms at the deadline to within the
+    /// scheduler's wake-up latency (a timerfd, not the poll's whole-millisecond timeout), a
+    /// longer one up to a millisecond after it.
     pub fn wait(&self, timeout: Duration) -> Result<Option<T>> {
         Ok(self.wait_with_info(timeout)?.map(|(m, _)| m))
     }
@@ -435,7 +441,7 @@ impl<T: RosMessage> Subscription<T> {
             if left.is_zero() {
                 return Ok(None);
             }
-            if let Some(t) = &self.timer {
+            if let Some(t) = self.timer.as_ref().filter(|_| left < PRECISE_WAIT_BELOW) {
                 // Without it a sub-millisecond wait sleeps a whole millisecond.
                 let _ = t.arm(left);
             }
