@@ -69,16 +69,16 @@ pub struct RunArgs {
     pub sim_params: Vec<String>,
     /// Busy-poll (yielding the core between looks) for the other node's reply up to this long
     /// before blocking, in the simulator and the controller (s, 0 to 0.1; the nodes'
-    /// `spin_wait`). Default 0.0003 in lockstep, 0 in realtime.
+    /// `spin_wait`). Default 0 when the nodes are pinned (`--cpu`), else 0.0003 in lockstep
+    /// and 0 in realtime.
     #[arg(long, value_name = "SECONDS")]
     pub spin_wait: Option<f64>,
     /// Run the simulator and the controller on one CPU (the nodes' `cpu_affinity`): `auto`
     /// picks the idlest CPU this process may use (of near-equals, one by process id; nothing
-    /// to pin on a one-CPU machine), `none`
-    /// leaves them to the kernel, a number names the CPU. Each step is one chain of hand-offs
-    /// between the two nodes' threads; on one CPU none of them waits for a halted CPU to wake.
-    /// In lockstep the pinned nodes also run `scheduling_policy:=batch` (`--sim-param` and
-    /// `--controller-param` override either).
+    /// to pin on a one-CPU machine), `none` leaves them to the kernel, a number names the CPU.
+    /// Each step is one chain of hand-offs between the two nodes' threads; on one CPU none of
+    /// them waits for a halted CPU to wake. In lockstep the pinned nodes also run
+    /// `scheduling_policy:=batch` (`--sim-param` and `--controller-param` override either).
     #[arg(long, default_value = "auto", value_name = "auto|none|CPU")]
     pub cpu: String,
     /// Do not start a controller: use one started elsewhere (e.g. `hoppy_controller_node` on
