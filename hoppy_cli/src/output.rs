@@ -72,15 +72,25 @@ pub struct LoopHealth {
     pub slips: u64,
     /// Wall time given up by those slips (s).
     pub slipped_s: f64,
+    /// Simulated time over wall time from the first command to the last step, as the
+    /// simulator measures it (NaN if it reported none); the run's `real_time_factor` also
+    /// counts start-up and discovery.
+    pub loop_rate: f64,
+    /// The CPU both nodes ran on (`hoppy run --cpu`), none when left to the kernel.
+    pub cpu: Option<usize>,
 }
 
 impl LoopHealth {
     /// The summary line, in words.
     pub fn describe(&self) -> String {
+        let placed = match self.cpu {
+            Some(c) => format!(", both nodes on CPU {c}"),
+            None => String::new(),
+        };
         if self.realtime {
             format!(
-                "realtime loop: {} steps, {} on the previous command (theirs late), {} at zero \
-                 volts (command timeout), fell behind and paused {}x ({:.3} s)",
+                "realtime loop: {} steps{placed}, {} on the previous command (theirs late), {} \
+                 at zero volts (command timeout), fell behind and paused {}x ({:.3} s)",
                 self.steps,
                 self.steps_without_their_command,
                 self.steps_at_zero_volts,
@@ -88,8 +98,14 @@ impl LoopHealth {
                 self.slipped_s
             )
         } else {
+            let rate = if self.loop_rate.is_finite() {
+                format!(" at {:.1}x real time", self.loop_rate)
+            } else {
+                String::new()
+            };
             format!(
-                "lockstep loop: {} steps, {} at zero volts (no command within the timeout)",
+                "lockstep loop: {} steps{rate}{placed}, {} at zero volts (no command within the \
+                 timeout)",
                 self.steps, self.steps_without_their_command
             )
         }
@@ -337,6 +353,8 @@ mod tests {
             steps_at_zero_volts: 4,
             slips: 1,
             slipped_s: 0.3,
+            loop_rate: 1.0,
+            cpu: None,
         });
         let text = table(&s);
         assert!(
@@ -354,9 +372,22 @@ mod tests {
             l.realtime = false;
         }
         assert!(
-            table(&s).contains("lockstep loop: 2000 steps, 37 at zero volts"),
+            table(&s).contains("lockstep loop: 2000 steps at 1.0x real time, 37 at zero volts"),
             "{}",
             table(&s)
         );
+        if let Some(l) = s.closed_loop.as_mut() {
+            (l.loop_rate, l.cpu) = (27.46, Some(1));
+        }
+        let text = table(&s);
+        assert!(
+            text.contains("lockstep loop: 2000 steps at 27.5x real time, both nodes on CPU 1,"),
+            "{text}"
+        );
+        let mut json = Vec::new();
+        write_hops(&mut json, Format::Json, &[], &s).expect("write");
+        let v: serde_json::Value = serde_json::from_slice(&json).expect("json");
+        assert_eq!(v["summary"]["closed_loop"]["cpu"], 1);
+        assert_eq!(v["summary"]["closed_loop"]["loop_rate"], 27.46);
     }
 }

@@ -284,7 +284,7 @@ fn tail(path: &Path, lines: usize) -> String {
 }
 
 /// The simulator's stepping status, from its `/diagnostics`.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy)]
 struct SimStatus {
     sim_time_s: f64,
     distance_m: f64,
@@ -296,6 +296,7 @@ struct SimStatus {
     timeouts: u64,
     slips: u64,
     slipped_s: f64,
+    loop_rate: f64,
 }
 
 impl SimStatus {
@@ -320,10 +321,13 @@ impl SimStatus {
             timeouts: count("command_timeouts"),
             slips: count("slips"),
             slipped_s: get("slipped_s").and_then(|v| v.parse().ok()).unwrap_or(0.0),
+            loop_rate: get("loop_rate")
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(f64::NAN),
         })
     }
 
-    fn loop_health(&self, realtime: bool) -> LoopHealth {
+    fn loop_health(&self, realtime: bool, cpu: Option<usize>) -> LoopHealth {
         LoopHealth {
             realtime,
             steps: self.steps,
@@ -331,6 +335,8 @@ impl SimStatus {
             steps_at_zero_volts: self.timeouts,
             slips: self.slips,
             slipped_s: self.slipped_s,
+            loop_rate: self.loop_rate,
+            cpu,
         }
     }
 }
@@ -671,7 +677,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     summary.lowest_hip_height_m = status
         .and_then(|s| s.lowest_hip_height_m)
         .unwrap_or(f64::NAN);
-    summary.closed_loop = status.map(|s| s.loop_health(stepping == "realtime"));
+    summary.closed_loop = status.map(|s| s.loop_health(stepping == "realtime", cpu));
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     output::write_hops(&mut out, args.format, &table, &summary)?;
