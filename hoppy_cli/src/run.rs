@@ -123,25 +123,48 @@ pub fn scheduling_params(cpu: Option<usize>, stepping: &str) -> Vec<String> {
 /// How long `--cpu auto` watches the CPUs' idle time before choosing one.
 const CPU_SAMPLE: Duration = Duration::from_millis(50);
 
-/// The CPU that `--cpu` names for both nodes, `None` for no pinning. `allowed`: the CPUs this
-/// process may use; `idlest`: how `auto` chooses among them.
-pub fn cpu_choice(
-    requested: &str,
-    allowed: &[usize],
-    idlest: impl FnOnce() -> Option<usize>,
-) -> Result<Option<usize>> {
-    match requested {
-        "none" => Ok(None),
-        "auto" if allowed.len() < 2 => Ok(None),
-        "auto" => Ok(idlest().or(allowed.last().copied())),
-        n => {
-            let cpu: usize = n.parse().map_err(|_| {
-                anyhow::anyhow!("--cpu must be auto, none or a CPU number, got {n:?}")
-            })?;
-            if !allowed.contains(&cpu) {
-                bail!("--cpu {cpu}: not a CPU this process may run on (allowed: {allowed:?})");
+/// Where `--cpu` puts both nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Placement {
+    /// Where the kernel schedules them (`none`, or `auto` on a one-CPU machine).
+    Kernel,
+    /// On this CPU.
+    Cpu(usize),
+    /// On the idlest CPU (`auto`), chosen when the nodes start.
+    Idlest,
+}
+
+impl Placement {
+    /// `--cpu`'s value, checked against `allowed` (the CPUs this process may use).
+    pub fn parse(requested: &str, allowed: &[usize]) -> Result<Placement> {
+        match requested {
+            "none" => Ok(Placement::Kernel),
+            "auto" if allowed.len() < 2 => Ok(Placement::Kernel),
+            "auto" => Ok(Placement::Idlest),
+            n => {
+                let cpu: usize = n.parse().map_err(|_| {
+                    anyhow::anyhow!("--cpu must be auto, none or a CPU number, got {n:?}")
+                })?;
+                if !allowed.contains(&cpu) {
+                    bail!("--cpu {cpu}: not a CPU this process may run on (allowed: {allowed:?})");
+                }
+                Ok(Placement::Cpu(cpu))
             }
-            Ok(Some(cpu))
+        }
+    }
+
+    /// Whether the nodes get pinned.
+    pub fn pins(self) -> bool {
+        self != Placement::Kernel
+    }
+
+    /// The CPU, `None` for no pinning; `idlest` chooses for `auto`, and without an answer
+    /// the last allowed CPU is taken.
+    pub fn cpu(self, allowed: &[usize], idlest: impl FnOnce() -> Option<usize>) -> Option<usize> {
+        match self {
+            Placement::Kernel => None,
+            Placement::Cpu(c) => Some(c),
+            Placement::Idlest => idlest().or(allowed.last().copied()),
         }
     }
 }
@@ -413,10 +436,12 @@ pub fn run(args: RunArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| if args.view { "realtime" } else { "lockstep" }.to_string());
     let allowed = hoppy_ros::scheduling::allowed_cpus()?;
-    let cpu = cpu_choice(&args.cpu, &allowed, || {
-        hoppy_ros::scheduling::idlest_cpu(CPU_SAMPLE, std::process::id() as usize)
-    })?;
-    let spin_wait = spin_wait(args.spin_wait, &stepping, cpu.is_some())?;
+    let placement = Placement::parse(&args.cpu, &allowed)?;
+    // The idle time is sampled while the monitor node starts, not before it.
+    let idle = (placement == Placement::Idlest)
+        .then(hoppy_ros::scheduling::IdleSample::start)
+        .flatten();
+    let spin_wait = spin_wait(args.spin_wait, &stepping, placement.pins())?;
     if hops == Some(0) && !args.view {
         bail!("--hops must be at least 1");
     }
@@ -505,6 +530,9 @@ pub fn run(args: RunArgs) -> Result<()> {
         format!("speed:={}", args.speed),
         format!("spin_wait:={spin_wait}"),
     ];
+    let cpu = placement.cpu(&allowed, || {
+        idle?.idlest(CPU_SAMPLE, std::process::id() as usize)
+    });
     for p in scheduling_params(cpu, &stepping) {
         sim_params.push(p.clone());
         ctrl_params.push(p);
@@ -763,18 +791,27 @@ mod tests {
     }
 
     #[test]
-    fn cpu_choice_pins_to_the_idlest_or_the_named_cpu_and_refuses_others() {
+    fn cpu_placement_pins_to_the_idlest_or_the_named_cpu_and_refuses_others() {
         let two = [0, 1];
-        assert_eq!(cpu_choice("auto", &two, || Some(0)).unwrap(), Some(0));
+        let auto = Placement::parse("auto", &two).unwrap();
+        assert_eq!(auto, Placement::Idlest);
+        assert!(auto.pins());
+        assert_eq!(auto.cpu(&two, || Some(0)), Some(0));
         // No idle figures: the last allowed CPU.
-        assert_eq!(cpu_choice("auto", &two, || None).unwrap(), Some(1));
-        let one_cpu = cpu_choice("auto", &[3], || panic!("nothing to choose"));
-        assert_eq!(one_cpu.unwrap(), None);
-        assert_eq!(cpu_choice("none", &two, || Some(0)).unwrap(), None);
-        assert_eq!(cpu_choice("1", &two, || None).unwrap(), Some(1));
-        let e = cpu_choice("2", &two, || None).unwrap_err().to_string();
+        assert_eq!(auto.cpu(&two, || None), Some(1));
+        let one_cpu = Placement::parse("auto", &[3]).unwrap();
+        assert_eq!(one_cpu, Placement::Kernel);
+        assert_eq!(one_cpu.cpu(&[3], || panic!("nothing to choose")), None);
+        let none = Placement::parse("none", &two).unwrap();
+        assert!(!none.pins());
+        assert_eq!(none.cpu(&two, || Some(0)), None);
+        assert_eq!(
+            Placement::parse("1", &two).unwrap().cpu(&two, || None),
+            Some(1)
+        );
+        let e = Placement::parse("2", &two).unwrap_err().to_string();
         assert!(e.contains("--cpu 2") && e.contains("[0, 1]"), "{e}");
-        let e = cpu_choice("fast", &two, || None).unwrap_err().to_string();
+        let e = Placement::parse("fast", &two).unwrap_err().to_string();
         assert!(e.contains("auto, none or a CPU number"), "{e}");
     }
 }

@@ -17,7 +17,7 @@
 //! Both apply to every thread of the process, those already running (RustDDS's) and, by
 //! inheritance, those started later.
 
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::error::{Result, RosError};
 
@@ -146,23 +146,48 @@ fn for_each_thread(what: &str, apply: impl Fn(libc::pid_t) -> libc::c_int) -> Re
 /// and `spread` (a process id) chooses among them: runs started together (tests in
 /// parallel) would otherwise all see the same idle CPUs and pile onto one.
 pub fn idlest_cpu(sample: Duration, spread: usize) -> Option<usize> {
-    let allowed = allowed_cpus().ok()?;
-    if allowed.len() < 2 {
-        return None;
-    }
-    let before = std::fs::read_to_string("/proc/stat").ok()?;
-    std::thread::sleep(sample);
-    let after = std::fs::read_to_string("/proc/stat").ok()?;
-    let (before, after) = (idle_ticks(&before), idle_ticks(&after));
-    let idle: Vec<(usize, u64)> = allowed
-        .iter()
-        .filter_map(|&c| {
-            let b = before.iter().find(|(cpu, _)| *cpu == c)?.1;
-            let a = after.iter().find(|(cpu, _)| *cpu == c)?.1;
-            Some((c, a.saturating_sub(b)))
+    IdleSample::start()?.idlest(sample, spread)
+}
+
+/// [`idlest_cpu`] in two halves, so that the sampling time overlaps other start-up work:
+/// the first reading of `/proc/stat` now, the choice later.
+#[derive(Debug)]
+pub struct IdleSample {
+    allowed: Vec<usize>,
+    before: Vec<(usize, u64)>,
+    at: Instant,
+}
+
+impl IdleSample {
+    /// The first reading; `None` as for [`idlest_cpu`].
+    pub fn start() -> Option<IdleSample> {
+        let allowed = allowed_cpus().ok()?;
+        if allowed.len() < 2 {
+            return None;
+        }
+        let before = idle_ticks(&std::fs::read_to_string("/proc/stat").ok()?);
+        Some(IdleSample {
+            allowed,
+            before,
+            at: Instant::now(),
         })
-        .collect();
-    choose_idlest(&idle, spread)
+    }
+
+    /// The choice, over at least `sample` since [`Self::start`] (sleeps what is left).
+    pub fn idlest(self, sample: Duration, spread: usize) -> Option<usize> {
+        std::thread::sleep(sample.saturating_sub(self.at.elapsed()));
+        let after = idle_ticks(&std::fs::read_to_string("/proc/stat").ok()?);
+        let idle: Vec<(usize, u64)> = self
+            .allowed
+            .iter()
+            .filter_map(|&c| {
+                let b = self.before.iter().find(|(cpu, _)| *cpu == c)?.1;
+                let a = after.iter().find(|(cpu, _)| *cpu == c)?.1;
+                Some((c, a.saturating_sub(b)))
+            })
+            .collect();
+        choose_idlest(&idle, spread)
+    }
 }
 
 /// Of (cpu, idle ticks), one of those within 10 % of the most idle, by `spread`.
