@@ -23,16 +23,18 @@ use crate::error::{Result, RosError};
 
 /// The CPUs this process may run on (its affinity mask), in increasing order.
 pub fn allowed_cpus() -> Result<Vec<usize>> {
+    affinity_of(0).map_err(|e| io_err("reading the CPU affinity", e))
+}
+
+/// The affinity mask of thread `tid` (0: the calling thread), in increasing order.
+fn affinity_of(tid: libc::pid_t) -> std::io::Result<Vec<usize>> {
     // SAFETY: cpu_set_t is plain data; zeroed is the empty set.
     let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
     // SAFETY: the pointer and size describe `set`, which lives for the call.
     let rc =
-        unsafe { libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) };
+        unsafe { libc::sched_getaffinity(tid, std::mem::size_of::<libc::cpu_set_t>(), &mut set) };
     if rc != 0 {
-        return Err(io_err(
-            "reading the CPU affinity",
-            std::io::Error::last_os_error(),
-        ));
+        return Err(std::io::Error::last_os_error());
     }
     // SAFETY: CPU_ISSET reads `set` for indices below CPU_SETSIZE.
     Ok((0..libc::CPU_SETSIZE as usize)
@@ -234,17 +236,6 @@ fn io_err(what: &str, source: std::io::Error) -> RosError {
 mod tests {
     use super::*;
 
-    fn affinity_of(tid: libc::pid_t) -> Vec<usize> {
-        let mut set: libc::cpu_set_t = unsafe { std::mem::zeroed() };
-        let rc = unsafe {
-            libc::sched_getaffinity(tid, std::mem::size_of::<libc::cpu_set_t>(), &mut set)
-        };
-        assert_eq!(rc, 0);
-        (0..libc::CPU_SETSIZE as usize)
-            .filter(|&c| unsafe { libc::CPU_ISSET(c, &set) })
-            .collect()
-    }
-
     #[test]
     fn check_names_the_cpu_that_is_not_allowed() {
         assert!(check(&[], &[0, 1]).is_ok());
@@ -316,9 +307,11 @@ mod tests {
         let early_tid = rx.recv().unwrap();
         let n = pin_process(&[target]).unwrap();
         assert!(n >= 2, "pinned {n} threads");
-        assert_eq!(affinity_of(early_tid), vec![target]);
-        assert_eq!(affinity_of(0), vec![target]);
-        let late = std::thread::spawn(|| affinity_of(0)).join().unwrap();
+        assert_eq!(affinity_of(early_tid).unwrap(), vec![target]);
+        assert_eq!(affinity_of(0).unwrap(), vec![target]);
+        let late = std::thread::spawn(|| affinity_of(0).unwrap())
+            .join()
+            .unwrap();
         assert_eq!(late, vec![target]);
         assert!(set_policy(Policy::Batch).unwrap() >= 2);
         assert_eq!(
