@@ -5,23 +5,18 @@
 //! DDS traffic stays in a private network namespace: outside one, the commands run through
 //! `scripts/netns`.
 
-use hoppy_test_support::{in_process_hop_table, netns_command};
+use hoppy_test_support::{in_process_hop_table, netns_command, stdout_of};
 
 /// Runs `hoppy` on ROS domain `domain`. The tests of this file run at the same time, in one
 /// network namespace when the suite runs inside one: each on its own domain, or one run's
 /// controller would answer the other's simulator.
 fn hoppy(domain: u32, args: &[&str]) -> String {
-    let out = netns_command(env!("CARGO_BIN_EXE_hoppy"))
-        .env("ROS_DOMAIN_ID", domain.to_string())
-        .args(args)
-        .output()
-        .expect("running hoppy");
-    assert!(
-        out.status.success(),
-        "hoppy {args:?} failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).expect("utf-8")
+    stdout_of(
+        netns_command(env!("CARGO_BIN_EXE_hoppy"))
+            .env("ROS_DOMAIN_ID", domain.to_string())
+            .args(args),
+        &format!("hoppy {args:?}"),
+    )
 }
 
 fn rows(csv: &str) -> Vec<Vec<f64>> {

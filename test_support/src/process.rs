@@ -1,6 +1,6 @@
 //! Child processes that do not outlive a failed test.
 
-use std::process::Child;
+use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 /// A child process killed (SIGKILL) and reaped when dropped, unless it has already exited.
@@ -31,6 +31,20 @@ impl Drop for KillOnDrop {
             let _ = self.0.wait();
         }
     }
+}
+
+/// Runs `cmd` to its end and returns its stdout; panics, with `what` and the command's
+/// stderr, if it cannot start or fails.
+pub fn stdout_of(cmd: &mut Command, what: &str) -> String {
+    let out = cmd
+        .output()
+        .unwrap_or_else(|e| panic!("running {what}: {e}"));
+    assert!(
+        out.status.success(),
+        "{what} failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).expect("utf-8")
 }
 
 /// The parent of process `pid`, from `/proc/<pid>/stat`.

@@ -8,8 +8,8 @@ use std::process::Command;
 /// Panics with hoppy's stderr if it fails.
 pub fn in_process_hop_table(hoppy: impl AsRef<Path>, hops: u32, format: &str) -> String {
     let hops = hops.to_string();
-    let out = Command::new(hoppy.as_ref())
-        .args([
+    crate::stdout_of(
+        Command::new(hoppy.as_ref()).args([
             "sim",
             "--controller",
             "hopping",
@@ -17,13 +17,7 @@ pub fn in_process_hop_table(hoppy: impl AsRef<Path>, hops: u32, format: &str) ->
             &hops,
             "--format",
             format,
-        ])
-        .output()
-        .expect("running hoppy sim");
-    assert!(
-        out.status.success(),
-        "hoppy sim failed: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).expect("utf-8")
+        ]),
+        "hoppy sim",
+    )
 }
