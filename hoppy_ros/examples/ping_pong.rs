@@ -53,6 +53,9 @@ enum Cmd {
         /// Busy-poll for the next ping this many microseconds before blocking.
         #[arg(long, default_value_t = 0)]
         spin_us: u64,
+        /// Answer from a listener on the DDS event loop's thread (no hand-off to this one).
+        #[arg(long)]
+        listener: bool,
     },
     /// Raw UDP ping.
     UdpPing(PingArgs),
@@ -81,6 +84,9 @@ struct PingArgs {
     /// Busy-poll for the pong this many microseconds before blocking (0: block at once).
     #[arg(long, default_value_t = 0)]
     spin_us: u64,
+    /// Take the pong in a listener on the DDS event loop's thread, which timestamps it.
+    #[arg(long)]
+    listener: bool,
 }
 
 fn profile(best_effort: bool) -> hoppy_ros::QosProfile {
@@ -193,23 +199,73 @@ fn joint_state(seq: u64) -> JointState {
     }
 }
 
+/// A pong as the ping sees it first: when (monotonic) and at what wall time (ns mod 1e12).
+struct Reply {
+    msg: JointState,
+    at: Instant,
+    wall: f64,
+}
+
+/// Where the ping's replies come from: its own thread's wait, or a listener on the DDS
+/// event loop's thread that timestamps each one there and passes it on.
+enum Replies {
+    Wait(Box<hoppy_ros::Subscription<JointState>>),
+    Listen {
+        /// Keeps the callback running.
+        _listener: hoppy_ros::Listener<JointState>,
+        replies: std::sync::mpsc::Receiver<Reply>,
+    },
+}
+
+impl Replies {
+    fn new(sub: hoppy_ros::Subscription<JointState>, listener: bool) -> Replies {
+        if !listener {
+            return Replies::Wait(Box::new(sub));
+        }
+        let (tx, rx) = std::sync::mpsc::channel();
+        let l = sub.into_listener(move |msg, _| {
+            let _ = tx.send(Reply {
+                msg,
+                at: Instant::now(),
+                wall: wall_ns_mod(),
+            });
+        });
+        Replies::Listen {
+            _listener: l,
+            replies: rx,
+        }
+    }
+
+    fn next(&self, timeout: Duration) -> anyhow::Result<Option<Reply>> {
+        Ok(match self {
+            Replies::Wait(sub) => sub.wait(timeout)?.map(|msg| Reply {
+                msg,
+                at: Instant::now(),
+                wall: wall_ns_mod(),
+            }),
+            Replies::Listen { replies, .. } => replies.recv_timeout(timeout).ok(),
+        })
+    }
+}
+
 fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
     let mut node = NodeBuilder::new("hoppy_ping").logging(false).build()?;
     let ping = node.publisher::<JointState>("/ping", profile(a.best_effort))?;
     let pong = node.subscription::<JointState>("/pong", profile(a.best_effort))?;
     pong.set_spin(Duration::from_micros(a.spin_us));
+    let pong = Replies::new(pong, a.listener);
     // Discovery: ping every 20 ms until the first answer.
     let deadline = Instant::now() + Duration::from_secs(30);
     loop {
         ping.publish(joint_state(u64::MAX))?;
-        if pong.wait(Duration::from_millis(20))?.is_some() {
+        if pong.next(Duration::from_millis(20))?.is_some() {
             break;
         }
         if Instant::now() > deadline {
             bail!("no pong within 30 s");
         }
     }
-    while pong.take()?.is_some() {}
+    while pong.next(Duration::ZERO)?.is_some() {}
     let period = Duration::from_secs_f64(1.0 / a.rate);
     let mut rtts = Vec::with_capacity(a.count);
     let (mut out_leg, mut in_pong, mut back_leg) = (Vec::new(), Vec::new(), Vec::new());
@@ -229,22 +285,20 @@ fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
         publish_call.push(p0.elapsed().as_secs_f64() * 1e6);
         let mut got = None;
         let wait_until = t0 + Duration::from_millis(100);
-        while let Some(m) = pong.wait(wait_until.saturating_duration_since(Instant::now()))? {
-            if m.header.stamp.to_nanos() == seq as i64 {
-                got = Some(m);
+        while let Some(r) = pong.next(wait_until.saturating_duration_since(Instant::now()))? {
+            if r.msg.header.stamp.to_nanos() == seq as i64 {
+                got = Some(r);
                 break;
             }
         }
-        let w3 = wall_ns_mod();
-        let rtt = t0.elapsed().as_secs_f64() * 1e6;
         if seq as usize >= a.warmup {
             match got {
-                Some(m) => {
-                    rtts.push(rtt);
+                Some(Reply { msg: m, at, wall }) => {
+                    rtts.push((at - t0).as_secs_f64() * 1e6);
                     if m.effort.len() >= 2 && m.effort[0] > 0.0 {
                         out_leg.push((m.effort[0] - w0) / 1e3);
                         in_pong.push((m.effort[1] - m.effort[0]) / 1e3);
-                        back_leg.push((w3 - m.effort[1]) / 1e3);
+                        back_leg.push((wall - m.effort[1]) / 1e3);
                     }
                 }
                 None => lost += 1,
@@ -316,22 +370,45 @@ fn print_thread_cpu(before: &[(u64, String, u64)], after: &[(u64, String, u64)],
     }
 }
 
-fn dds_pong(duration: f64, best_effort: bool, spin_us: u64) -> anyhow::Result<()> {
+/// The pong's answer: wall-clock receive and send times (ns mod 1e12, exact in f64) for the
+/// per-leg breakdown on the ping side.
+fn answer(mut m: JointState) -> JointState {
+    if m.effort.len() >= 2 {
+        m.effort[0] = wall_ns_mod();
+        m.effort[1] = wall_ns_mod();
+    }
+    m
+}
+
+fn dds_pong(duration: f64, best_effort: bool, spin_us: u64, listener: bool) -> anyhow::Result<()> {
     let mut node = NodeBuilder::new("hoppy_pong").logging(false).build()?;
     let ping = node.subscription::<JointState>("/ping", profile(best_effort))?;
     ping.set_spin(Duration::from_micros(spin_us));
     let pong = node.publisher::<JointState>("/pong", profile(best_effort))?;
-    println!("READY");
     let end = Instant::now() + Duration::from_secs_f64(duration);
-    while Instant::now() < end && !node.shutdown_requested() {
-        if let Some(mut m) = ping.wait(Duration::from_millis(200))? {
-            // Wall-clock receive and send times (ns mod 1e12, exact in f64) for the
-            // per-leg breakdown on the ping side.
-            if m.effort.len() >= 2 {
-                m.effort[0] = wall_ns_mod();
-                m.effort[1] = wall_ns_mod();
+    if listener {
+        let failed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let _listener = ping.into_listener({
+            let failed = failed.clone();
+            move |m, _| {
+                if pong.publish(answer(m)).is_err() {
+                    failed.store(true, std::sync::atomic::Ordering::Relaxed);
+                }
             }
-            pong.publish(m)?;
+        });
+        println!("READY");
+        while Instant::now() < end && !node.shutdown_requested() {
+            if failed.load(std::sync::atomic::Ordering::Relaxed) {
+                bail!("publishing a pong failed");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        return Ok(());
+    }
+    println!("READY");
+    while Instant::now() < end && !node.shutdown_requested() {
+        if let Some(m) = ping.wait(Duration::from_millis(200))? {
+            pong.publish(answer(m))?;
         }
     }
     Ok(())
@@ -492,14 +569,25 @@ fn python_peer() -> Option<(PathBuf, PathBuf)> {
 }
 
 /// Our ping (`a`) against our pong, started here, polling `pong_spin_us` for each ping.
+/// Our pong's flags matching the ping's `a`: both ends must agree on the reliability (a
+/// reliable reader never matches a best-effort writer), and a listening ping pairs with a
+/// listening pong.
+fn pong_flags(a: &PingArgs) -> Vec<&'static str> {
+    let mut f = Vec::new();
+    if a.best_effort {
+        f.push("--best-effort");
+    }
+    if a.listener {
+        f.push("--listener");
+    }
+    f
+}
+
 fn our_pair(me: &Path, a: &PingArgs, pong_spin_us: u64) -> anyhow::Result<Stats> {
     let _p = spawn_ready({
         let mut c = Command::new(me);
         c.args(["pong", "--spin-us", &pong_spin_us.to_string()]);
-        if a.best_effort {
-            // Both ends must agree: a reliable reader never matches a best-effort writer.
-            c.arg("--best-effort");
-        }
+        c.args(pong_flags(a));
         c
     })?;
     dds_ping(a)
@@ -515,6 +603,9 @@ fn ping_flags(a: &PingArgs) -> Vec<String> {
     ];
     if a.best_effort {
         f.push("--best-effort".into());
+    }
+    if a.listener {
+        f.push("--listener".into());
     }
     f
 }
@@ -538,8 +629,8 @@ fn pair_on_cpu(
         let mut c = Command::new(me);
         placed(&mut c);
         c.arg(pong);
-        if a.best_effort && pong == "pong" {
-            c.arg("--best-effort");
+        if pong == "pong" {
+            c.args(pong_flags(a));
         }
         c
     })?;
@@ -574,6 +665,19 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
     let ours = our_pair(&me, a, 0)?;
     println!("{}", ours.line("hoppy_ros"));
     rows.push(("hoppy_ros <-> hoppy_ros (RustDDS)".into(), ours.clone()));
+
+    // Both ends take their sample in a listener on the DDS event loop's thread: one thread
+    // hand-off less on each leg (RustDDS patch 8).
+    let listening = PingArgs {
+        listener: true,
+        ..a.clone()
+    };
+    let ours_listening = our_pair(&me, &listening, 0)?;
+    println!("{}", ours_listening.line("hoppy_ros-listeners"));
+    rows.push((
+        "hoppy_ros <-> hoppy_ros, listeners".into(),
+        ours_listening.clone(),
+    ));
 
     // Both ends polling for longer than the ping period: neither ever blocks, so no vCPU
     // halts between messages (each end keeps a core busy). What the blocking row above
@@ -612,7 +716,13 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                 format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}, SCHED_BATCH"),
                 batch.clone(),
             ));
-            Some((udp, ours, batch))
+            let listening = pair_on_cpu(&me, &listening, ("pong", "ping"), cpu, false)?;
+            println!("{}", listening.line("hoppy_ros-one-cpu-listeners"));
+            rows.push((
+                format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}, listeners"),
+                listening.clone(),
+            ));
+            Some((udp, ours, batch, listening))
         }
         None => {
             println!("SKIP one-CPU rows (this process may run on one CPU only)");
@@ -661,16 +771,24 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
         polling.p50 / udp.p50,
         polling.p99
     );
-    if let Some((udp1, ours1, batch1)) = pinned {
+    println!(
+        "RATIO listeners: p50 {:.2}x udp, p99 {:.0} us",
+        ours_listening.p50 / udp.p50,
+        ours_listening.p99
+    );
+    if let Some((udp1, ours1, batch1, listening1)) = pinned {
         println!(
             "RATIO one CPU: hoppy_ros/udp p50 = {:.2} (against the free raw UDP: {:.2}), \
-             batch {:.2} ({:.2}); p99 {:.0} / {:.0} us",
+             batch {:.2} ({:.2}), listeners {:.2} ({:.2}); p99 {:.0} / {:.0} / {:.0} us",
             ours1.p50 / udp1.p50,
             ours1.p50 / udp.p50,
             batch1.p50 / udp1.p50,
             batch1.p50 / udp.p50,
+            listening1.p50 / udp1.p50,
+            listening1.p50 / udp.p50,
             ours1.p99,
-            batch1.p99
+            batch1.p99,
+            listening1.p99
         );
     }
     Ok(())
@@ -694,7 +812,8 @@ fn main() -> anyhow::Result<()> {
             duration,
             best_effort,
             spin_us,
-        } => dds_pong(duration, best_effort, spin_us),
+            listener,
+        } => dds_pong(duration, best_effort, spin_us, listener),
         Cmd::UdpPing(a) => {
             println!("{}", udp_ping(&a)?.line("udp"));
             Ok(())

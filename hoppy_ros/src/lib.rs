@@ -8,6 +8,7 @@ mod deadline;
 pub mod env;
 pub mod error;
 pub mod latency;
+pub mod listener;
 pub mod logging;
 pub mod names;
 pub mod node;
@@ -25,6 +26,7 @@ pub mod wire;
 
 pub use clock::{Clock, ClockKind};
 pub use error::{Result, RosError};
+pub use listener::Listener;
 pub use node::{Node, NodeBuilder, Publisher, Subscription};
 pub use param_value::{ParamKind, ParamType, ParamValue};
 pub use params::{Param, ParamDecl, ParamStore};

@@ -470,6 +470,21 @@ impl<T: RosMessage> Subscription<T> {
         &self.topic
     }
 
+    /// The DDS reader's GUID.
+    pub(crate) fn guid(&self) -> rustdds::GUID {
+        self.inner.guid()
+    }
+
+    /// Hands every sample to `on_sample` on the DDS event loop's thread instead of being
+    /// waited on: see [`crate::listener`].
+    pub fn into_listener<F>(self, on_sample: F) -> crate::listener::Listener<T>
+    where
+        T: 'static,
+        F: FnMut(T, MessageInfo) + Send + 'static,
+    {
+        crate::listener::Listener::new(self, on_sample)
+    }
+
     /// Samples taken.
     pub fn received(&self) -> u64 {
         self.received.load(Ordering::Relaxed)

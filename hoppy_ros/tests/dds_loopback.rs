@@ -279,3 +279,98 @@ fn readers_joining_and_leaving_mid_stream_get_every_sample_in_order() {
         "the best-effort reader's samples are not strictly increasing: {got_d:?}"
     );
 }
+
+/// A listener (RustDDS patch 8) gets the samples that waited before it was set on the
+/// setting thread, then every later one in order on the DDS event loop's thread, and can
+/// publish from there; once dropped it is never called again.
+#[test]
+fn a_listener_answers_every_sample_in_order_from_the_event_loop_thread() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::{Arc, Mutex};
+
+    let mut a = node("asker", &[], 18, DiscoveryRange::Localhost);
+    let ask = a
+        .publisher::<JointState>("/ask", qos::SENSOR_STREAM)
+        .unwrap();
+    let answers = a
+        .subscription::<JointState>("/answer", qos::SENSOR_STREAM)
+        .unwrap();
+    let mut b = node("answerer", &[], 18, DiscoveryRange::Localhost);
+    let asked = b
+        .subscription::<JointState>("/ask", qos::SENSOR_STREAM)
+        .unwrap();
+    let answer = b
+        .publisher::<JointState>("/answer", qos::SENSOR_STREAM)
+        .unwrap();
+    assert!(delivered(&ask, &asked, Duration::from_secs(15)));
+    drain(&asked, &mut Vec::new());
+    // Matched the other way too before the stream starts.
+    let probe = b
+        .publisher::<JointState>("/answer", qos::SENSOR_STREAM)
+        .unwrap();
+    assert!(delivered(&probe, &answers, Duration::from_secs(15)));
+    drop(probe);
+    std::thread::sleep(Duration::from_millis(100));
+    drain(&answers, &mut Vec::new());
+
+    // Waiting in the reader's cache before the listener exists.
+    for seq in 1..=5 {
+        ask.publish(js(seq)).unwrap();
+    }
+    std::thread::sleep(Duration::from_millis(200));
+
+    let taken_before = asked.received();
+    let me = std::thread::current().id();
+    let threads = Arc::new(Mutex::new(Vec::new()));
+    let calls = Arc::new(AtomicUsize::new(0));
+    let listener = asked.into_listener({
+        let (threads, calls) = (threads.clone(), calls.clone());
+        move |m: JointState, _| {
+            calls.fetch_add(1, Ordering::SeqCst);
+            threads
+                .lock()
+                .unwrap()
+                .push((m.position[0] as u32, std::thread::current().id()));
+            answer.publish(m).unwrap();
+        }
+    });
+    let (last, mut got) = (505_u32, Vec::new());
+    for seq in 6..=last {
+        ask.publish(js(seq)).unwrap();
+        std::thread::sleep(Duration::from_micros(200));
+        drain(&answers, &mut got);
+    }
+    let end = Instant::now() + Duration::from_secs(10);
+    while got.last() != Some(&last) && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(10));
+        drain(&answers, &mut got);
+    }
+    assert_eq!(got, (1..=last).collect::<Vec<_>>(), "answers");
+    let threads = threads.lock().unwrap().clone();
+    assert!(
+        threads.iter().take(5).all(|(_, t)| *t == me),
+        "the waiting samples are handed over by into_listener itself: {:?}",
+        &threads[..5]
+    );
+    assert!(
+        threads.iter().skip(5).all(|(_, t)| *t != me),
+        "later samples must come on the event loop's thread"
+    );
+    assert_eq!(
+        listener.subscription().received() - taken_before,
+        u64::from(last)
+    );
+
+    drop(listener);
+    let before = calls.load(Ordering::SeqCst);
+    for seq in last + 1..last + 50 {
+        ask.publish(js(seq)).unwrap();
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    assert_eq!(
+        calls.load(Ordering::SeqCst),
+        before,
+        "called after the drop"
+    );
+}
