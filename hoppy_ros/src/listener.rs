@@ -11,6 +11,8 @@
 //! participant, acknowledgements included: it must be short and must not block. Publishing
 //! from it is fine (our KeepLast writers never block, RustDDS patch 7).
 
+use std::panic::{catch_unwind, AssertUnwindSafe};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
 use hoppy_msgs::RosMessage;
@@ -27,12 +29,15 @@ const MAX_ERRORS_PER_CALL: usize = 64;
 pub struct Listener<T: RosMessage> {
     subscription: Arc<Subscription<T>>,
     guid: rustdds::GUID,
+    panicked: Arc<AtomicBool>,
 }
 
 impl<T: RosMessage + 'static> Listener<T> {
     /// Calls `on_sample` with every sample of `subscription`, on the event loop's thread.
     /// Samples already waiting are handed over at once, on this thread. A sample that cannot
-    /// be decoded is counted in [`Subscription::errors`] and logged, and skipped.
+    /// be decoded is counted in [`Subscription::errors`] and logged, and skipped. A callback
+    /// that panics is not called again ([`Self::panicked`]); the event loop, and every other
+    /// reader and writer of the node, go on.
     pub fn new<F>(subscription: Subscription<T>, on_sample: F) -> Self
     where
         F: FnMut(T, MessageInfo) + Send + 'static,
@@ -40,24 +45,30 @@ impl<T: RosMessage + 'static> Listener<T> {
         let subscription = Arc::new(subscription);
         let guid = subscription.guid();
         let on_sample = Arc::new(Mutex::new(on_sample));
+        let panicked = Arc::new(AtomicBool::new(false));
         let drain = {
             let subscription = Arc::downgrade(&subscription);
-            let on_sample = on_sample.clone();
+            let (on_sample, panicked) = (on_sample.clone(), panicked.clone());
             move || {
                 // The Listener clears this callback before it drops the subscription.
                 if let Some(subscription) = subscription.upgrade() {
-                    let mut on_sample = on_sample.lock().unwrap_or_else(|e| e.into_inner());
-                    take_all(&subscription, &mut *on_sample);
+                    guarded(&subscription, &on_sample, &panicked);
                 }
             }
         };
         rustdds::set_reader_listener(guid, Some(Box::new(drain)));
         // Samples stored before the listener was set were announced to nobody.
-        {
-            let mut on_sample = on_sample.lock().unwrap_or_else(|e| e.into_inner());
-            take_all(&subscription, &mut *on_sample);
+        guarded(&subscription, &on_sample, &panicked);
+        Listener {
+            subscription,
+            guid,
+            panicked,
         }
-        Listener { subscription, guid }
+    }
+
+    /// Whether the callback panicked (it is not called any more).
+    pub fn panicked(&self) -> bool {
+        self.panicked.load(Ordering::Relaxed)
     }
 
     /// The subscription (its topic and counters).
@@ -69,6 +80,26 @@ impl<T: RosMessage + 'static> Listener<T> {
 impl<T: RosMessage> Drop for Listener<T> {
     fn drop(&mut self) {
         rustdds::set_reader_listener(self.guid, None);
+    }
+}
+
+/// [`take_all`], unless the callback has panicked before; a panic now is caught (it would
+/// end the DDS event loop's thread, and with it all of the node's DDS traffic) and logged.
+fn guarded<T: RosMessage, F: FnMut(T, MessageInfo)>(
+    subscription: &Subscription<T>,
+    on_sample: &Mutex<F>,
+    panicked: &AtomicBool,
+) {
+    if panicked.load(Ordering::Relaxed) {
+        return;
+    }
+    let mut on_sample = on_sample.lock().unwrap_or_else(|e| e.into_inner());
+    if catch_unwind(AssertUnwindSafe(|| take_all(subscription, &mut *on_sample))).is_err() {
+        panicked.store(true, Ordering::Relaxed);
+        tracing::error!(
+            topic = subscription.topic(),
+            "the listener's callback panicked: it is not called any more"
+        );
     }
 }
 

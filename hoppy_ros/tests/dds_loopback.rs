@@ -374,3 +374,63 @@ fn a_listener_answers_every_sample_in_order_from_the_event_loop_thread() {
         "called after the drop"
     );
 }
+
+/// A listener's callback that panics (on the DDS event loop's thread) is not called again,
+/// and the node's event loop goes on: another subscription of the same node still receives.
+#[test]
+fn a_panicking_listener_does_not_stop_the_nodes_other_traffic() {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Arc;
+
+    let mut a = node("panic_source", &[], 19, DiscoveryRange::Localhost);
+    let first = a
+        .publisher::<JointState>("/first", qos::SENSOR_STREAM)
+        .unwrap();
+    let second = a
+        .publisher::<JointState>("/second", qos::SENSOR_STREAM)
+        .unwrap();
+    let mut b = node("panic_sink", &[], 19, DiscoveryRange::Localhost);
+    let on_first = b
+        .subscription::<JointState>("/first", qos::SENSOR_STREAM)
+        .unwrap();
+    let on_second = b
+        .subscription::<JointState>("/second", qos::SENSOR_STREAM)
+        .unwrap();
+    assert!(delivered(&first, &on_first, Duration::from_secs(15)));
+    assert!(delivered(&second, &on_second, Duration::from_secs(15)));
+    std::thread::sleep(Duration::from_millis(100));
+    drain(&on_first, &mut Vec::new());
+    drain(&on_second, &mut Vec::new());
+
+    let calls = Arc::new(AtomicUsize::new(0));
+    let listener = on_first.into_listener({
+        let calls = calls.clone();
+        move |m: JointState, _| {
+            calls.fetch_add(1, Ordering::SeqCst);
+            assert!(m.position[0] < 3.0, "a callback bug on the third sample");
+        }
+    });
+    for seq in 1..=10 {
+        first.publish(js(seq)).unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let end = Instant::now() + Duration::from_secs(10);
+    while !listener.panicked() && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    assert!(listener.panicked());
+    std::thread::sleep(Duration::from_millis(100));
+    assert_eq!(calls.load(Ordering::SeqCst), 3, "called after its panic");
+    // The event loop is alive: the other subscription still gets a fresh stream.
+    let mut got = Vec::new();
+    for seq in 100..110 {
+        second.publish(js(seq)).unwrap();
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let end = Instant::now() + Duration::from_secs(10);
+    while got.len() < 10 && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(10));
+        drain(&on_second, &mut got);
+    }
+    assert_eq!(got, (100..110).collect::<Vec<_>>());
+}
