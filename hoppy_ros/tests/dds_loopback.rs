@@ -209,6 +209,17 @@ fn drain(sub: &hoppy_ros::Subscription<JointState>, into: &mut Vec<u32>) {
     }
 }
 
+/// Publishes until `sub` hears `publisher`, then lets the stragglers arrive and drops them:
+/// the two are matched and the stream starts empty.
+fn connect(
+    publisher: &hoppy_ros::Publisher<JointState>,
+    sub: &hoppy_ros::Subscription<JointState>,
+) {
+    assert!(delivered(publisher, sub, Duration::from_secs(15)));
+    std::thread::sleep(Duration::from_millis(100));
+    drain(sub, &mut Vec::new());
+}
+
 /// A writer sends fresh samples from the publishing thread when every matched reader has
 /// one unicast route (our RustDDS patch, `third_party/README.md`), and through the event
 /// loop otherwise. While readers join and leave mid-stream, every reader must still get
@@ -221,9 +232,7 @@ fn readers_joining_and_leaving_mid_stream_get_every_sample_in_order() {
         .publisher::<JointState>("/burst", qos::SENSOR_STREAM)
         .unwrap();
     let (_b, sb) = burst_reader("burst_reliable", qos::RECORDER_STREAM);
-    assert!(delivered(&p, &sb, Duration::from_secs(15)));
-    std::thread::sleep(Duration::from_millis(100));
-    drain(&sb, &mut Vec::new());
+    connect(&p, &sb);
 
     let (first, last) = (1000_u32, 1600_u32);
     let (mut got_b, mut got_c, mut got_d) = (Vec::new(), Vec::new(), Vec::new());
@@ -302,16 +311,13 @@ fn a_listener_answers_every_sample_in_order_from_the_event_loop_thread() {
     let answer = b
         .publisher::<JointState>("/answer", qos::SENSOR_STREAM)
         .unwrap();
-    assert!(delivered(&ask, &asked, Duration::from_secs(15)));
-    drain(&asked, &mut Vec::new());
+    connect(&ask, &asked);
     // Matched the other way too before the stream starts.
     let probe = b
         .publisher::<JointState>("/answer", qos::SENSOR_STREAM)
         .unwrap();
-    assert!(delivered(&probe, &answers, Duration::from_secs(15)));
+    connect(&probe, &answers);
     drop(probe);
-    std::thread::sleep(Duration::from_millis(100));
-    drain(&answers, &mut Vec::new());
 
     // Waiting in the reader's cache before the listener exists.
     for seq in 1..=5 {
@@ -396,11 +402,8 @@ fn a_panicking_listener_does_not_stop_the_nodes_other_traffic() {
     let on_second = b
         .subscription::<JointState>("/second", qos::SENSOR_STREAM)
         .unwrap();
-    assert!(delivered(&first, &on_first, Duration::from_secs(15)));
-    assert!(delivered(&second, &on_second, Duration::from_secs(15)));
-    std::thread::sleep(Duration::from_millis(100));
-    drain(&on_first, &mut Vec::new());
-    drain(&on_second, &mut Vec::new());
+    connect(&first, &on_first);
+    connect(&second, &on_second);
 
     let calls = Arc::new(AtomicUsize::new(0));
     let listener = on_first.into_listener({
