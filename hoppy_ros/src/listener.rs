@@ -25,7 +25,8 @@ use crate::node::Subscription;
 const MAX_ERRORS_PER_CALL: usize = 64;
 
 /// A subscription with a callback on the DDS event loop's thread. Dropping it stops the
-/// callback: the drop waits for a running call to end, and no call starts after it.
+/// callback: the drop waits for a running call to end, and no call starts after it (so it
+/// must not be dropped from its own callback, which would wait for itself).
 pub struct Listener<T: RosMessage> {
     subscription: Arc<Subscription<T>>,
     guid: rustdds::GUID,
