@@ -127,3 +127,89 @@ fn stopped_and_continued_nodes_keep_the_loop_running() {
     // and the hop check above failed.
     assert!(final_counter(&log, "slips") >= 1, "{log}");
 }
+
+/// `Publisher::wait_for_all_acked` (RustDDS patch 10), with which the nodes' final messages
+/// end their shutdown: true once the simulator's reliable `/motor_voltage` reader has
+/// acknowledged, false while the simulator is stopped (a reader that cannot acknowledge),
+/// true again once it is continued. Domain 76: the other test of this file runs a closed
+/// loop in the same namespace, which must not hear this test's commands.
+#[test]
+fn wait_for_all_acked_waits_for_a_stopped_subscriber() {
+    use hoppy_ros::env::{DiscoveryRange, RosEnv};
+    use hoppy_ros::msgs::sensor_msgs::JointState;
+    use hoppy_ros::msgs::MotorVoltage;
+    use hoppy_ros::{qos, NodeBuilder};
+    use hoppy_test_support::in_netns;
+
+    if !in_netns("wait_for_all_acked_waits_for_a_stopped_subscriber") {
+        return;
+    }
+    let sim_bin = Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_sim_node");
+    let sim = KillOnDrop(
+        std::process::Command::new(&sim_bin)
+            .env("ROS_DOMAIN_ID", "76")
+            .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap_or_else(|e| panic!("{}: {e}", sim_bin.display())),
+    );
+    let mut node = NodeBuilder::new("acked_controller")
+        .env(RosEnv {
+            domain_id: 76,
+            range: DiscoveryRange::Localhost,
+            static_peers: vec![],
+        })
+        .logging(false)
+        .handle_signals(false)
+        .build()
+        .expect("node");
+    let commands = node
+        .publisher::<MotorVoltage>("/motor_voltage", qos::SENSOR_STREAM)
+        .expect("publisher");
+    let states = node
+        .subscription::<JointState>("/joint_states", qos::SENSOR_STREAM)
+        .expect("subscription");
+    let command = |js: &JointState| MotorVoltage {
+        header: js.header.clone(),
+        name: vec!["hip_joint".into(), "knee_joint".into()],
+        volts: vec![0.0, 0.0],
+    };
+    // Answer the lockstep simulator until it steps: then it hears us.
+    let end = std::time::Instant::now() + START_TIMEOUT;
+    let mut first_stamp = None;
+    let last = loop {
+        assert!(
+            std::time::Instant::now() < end,
+            "the simulator did not step"
+        );
+        let Some(js) = states.wait(Duration::from_millis(50)).expect("wait") else {
+            continue;
+        };
+        let stamp = js.header.stamp.to_nanos();
+        commands.publish(command(&js)).expect("publish");
+        match first_stamp {
+            None => first_stamp = Some(stamp),
+            Some(first) if stamp > first => break js,
+            Some(_) => {}
+        }
+    };
+    assert!(
+        commands.wait_for_all_acked(Duration::from_secs(5)),
+        "a running subscriber acknowledges"
+    );
+
+    let pid = Pid::from_raw(sim.0.id() as i32);
+    kill(pid, Signal::SIGSTOP).expect("SIGSTOP");
+    commands.publish(command(&last)).expect("publish");
+    let acked_while_stopped = commands.wait_for_all_acked(Duration::from_millis(300));
+    kill(pid, Signal::SIGCONT).expect("SIGCONT");
+    assert!(
+        !acked_while_stopped,
+        "a stopped subscriber cannot have acknowledged"
+    );
+    assert!(
+        commands.wait_for_all_acked(Duration::from_secs(5)),
+        "acknowledged once continued"
+    );
+}

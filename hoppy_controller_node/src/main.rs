@@ -25,8 +25,8 @@ use hoppy_ros::msgs::std_msgs::{Bool, Float64};
 use hoppy_ros::msgs::{Contact, MotorVoltage};
 use hoppy_ros::{qos, NodeBuilder, ParamDecl, ParamValue};
 
-/// After the last (zero-volt) command, how long the process stays up so the reliable writer can
-/// deliver it before the participant goes away.
+/// After the last (zero-volt) command, how long the process stays up at most so the reliable
+/// writer can deliver it (it exits as soon as every subscriber has acknowledged it).
 const SHUTDOWN_LINGER: Duration = Duration::from_millis(200);
 
 fn main() -> std::process::ExitCode {
@@ -207,7 +207,9 @@ fn run() -> Result<()> {
     // Leave the motors at zero volts.
     ctrl.stop();
     volts_pub.publish(adapter::motor_voltage(clock.now(), [0.0; 2]))?;
-    std::thread::sleep(SHUTDOWN_LINGER);
+    if !volts_pub.wait_for_all_acked(SHUTDOWN_LINGER) {
+        tracing::warn!("the final zero-volt command was not acknowledged by every subscriber");
+    }
     tracing::info!(
         answered = counters.answered,
         rejected = counters.rejected,

@@ -316,6 +316,15 @@ impl<T: RosMessage> Publisher<T> {
         }
     }
 
+    /// Waits up to `timeout` until every matched reliable subscriber has acknowledged every
+    /// sample published so far (rclcpp's `wait_for_all_acked`), asking them at once (RustDDS
+    /// patch 10). True when acknowledged, at once without reliable subscribers or for a
+    /// best-effort publisher; false on timeout. For a last message before a node exits: the
+    /// node stays only as long as delivery needs, not a fixed linger.
+    pub fn wait_for_all_acked(&self, timeout: Duration) -> bool {
+        rustdds::wait_for_acknowledgments(self.inner.guid(), timeout).unwrap_or(true)
+    }
+
     /// The resolved topic name.
     pub fn topic(&self) -> &str {
         &self.topic

@@ -437,3 +437,32 @@ fn a_panicking_listener_does_not_stop_the_nodes_other_traffic() {
     }
     assert_eq!(got, (100..110).collect::<Vec<_>>());
 }
+
+/// Samples a reliable reader has received but not yet taken stay takeable when their
+/// writer's node goes away (RustDDS patch 11: they were withheld for good once the reader
+/// had processed the writer's departure, so a node's last messages before it exited were
+/// lost to a reader that had not taken them in time).
+#[test]
+fn samples_of_a_writer_that_has_gone_can_still_be_taken() {
+    let mut b = node("keeper", &[], 20, DiscoveryRange::Localhost);
+    let kept = b
+        .subscription::<JointState>("/last_words", qos::SENSOR_STREAM)
+        .unwrap();
+    {
+        let mut a = node("leaver", &[], 20, DiscoveryRange::Localhost);
+        let p = a
+            .publisher::<JointState>("/last_words", qos::SENSOR_STREAM)
+            .unwrap();
+        connect(&p, &kept);
+        for seq in 1..=5 {
+            p.publish(js(seq)).unwrap();
+        }
+        assert!(p.wait_for_all_acked(Duration::from_secs(5)), "delivered");
+        // `a` drops here: its participant says goodbye.
+    }
+    // Time for the reader's side to process the departure.
+    std::thread::sleep(Duration::from_millis(500));
+    let mut got = Vec::new();
+    drain(&kept, &mut got);
+    assert_eq!(got, [1, 2, 3, 4, 5]);
+}

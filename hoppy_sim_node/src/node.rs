@@ -36,10 +36,11 @@ const NODE_NAME: &str = "hoppy_sim";
 /// sees the gap only when a later sample or the writer's next periodic HEARTBEAT (up to 100
 /// ms away) arrives: in lockstep no later sample comes until this one is answered.
 const LOCKSTEP_RESEND: Duration = Duration::from_millis(20);
-/// After the last step: how long the reliable writers get to deliver the last hop summary
-/// and diagnostics before the participant goes away (cut short by a shutdown request).
+/// After the last step: how long the reliable writers get at most to have the last hop
+/// summary and diagnostics acknowledged before the participant goes away.
 const FINAL_LINGER: Duration = Duration::from_millis(300);
-/// How long an interrupted simulator waits for its last diagnostics to be delivered.
+/// How long an interrupted simulator waits at most for its last diagnostics and hop
+/// summary to be acknowledged (it exits as soon as they are).
 const INTERRUPT_LINGER: Duration = Duration::from_millis(100);
 const ACTUATED: [&str; 2] = ["hip_joint", "knee_joint"];
 
@@ -704,7 +705,7 @@ fn step_loop(
             // Interrupted (Ctrl-C): the run's final state, so that a supervisor such as
             // `hoppy run --view` can still report the distance and simulated time.
             publish_diagnostics(io, stats, stepper, schedule)?;
-            std::thread::sleep(INTERRUPT_LINGER);
+            acknowledged(io, INTERRUPT_LINGER);
             return Ok(());
         }
         // Kicks, resets and pauses (a pause shifts the wall-clock schedule).
@@ -721,12 +722,10 @@ fn step_loop(
         {
             stats.stopped = Some(Instant::now());
             publish_diagnostics(io, stats, stepper, schedule)?;
-            // Give the reliable writers a moment to deliver the last hop summary before the
-            // participant goes away; a supervisor that has everything interrupts it.
-            let linger = Instant::now();
-            while linger.elapsed() < FINAL_LINGER && !node.shutdown_requested() {
-                std::thread::sleep(Duration::from_millis(5));
-            }
+            // The reliable writers deliver the last hop summary and diagnostics before the
+            // participant goes away: asked for at once, a lost one is repaired now, not at
+            // the next periodic heartbeat.
+            acknowledged(io, FINAL_LINGER);
             return Ok(());
         }
         let (m, event) = stepper.measurement();
@@ -934,6 +933,21 @@ fn hop_summary(
         mean_speed,
         peak_normal_force: hop.peak_grf_z_n,
         electrical_energy: energy,
+    }
+}
+
+/// Waits up to `cap` until the subscribers have acknowledged the hop summaries and the
+/// diagnostics (RustDDS patch 10): the node's last messages, before it exits.
+fn acknowledged(io: &Io, cap: Duration) {
+    let deadline = Instant::now() + cap;
+    let acked = io.hops.wait_for_all_acked(cap)
+        && io
+            .diagnostics
+            .wait_for_all_acked(deadline.saturating_duration_since(Instant::now()));
+    if !acked {
+        tracing::warn!(
+            "the last hop summary or diagnostics were not acknowledged by every subscriber"
+        );
     }
 }
 
