@@ -384,31 +384,33 @@ fn dds_pong(duration: f64, best_effort: bool, spin_us: u64, listener: bool) -> a
     let mut node = NodeBuilder::new("hoppy_pong").logging(false).build()?;
     let ping = node.subscription::<JointState>("/ping", profile(best_effort))?;
     ping.set_spin(Duration::from_micros(spin_us));
-    let pong = node.publisher::<JointState>("/pong", profile(best_effort))?;
-    let end = Instant::now() + Duration::from_secs_f64(duration);
-    if listener {
-        let failed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let _listener = ping.into_listener({
-            let failed = failed.clone();
-            move |m, _| {
-                if pong.publish(answer(m)).is_err() {
-                    failed.store(true, std::sync::atomic::Ordering::Relaxed);
-                }
+    let pong = std::sync::Arc::new(node.publisher::<JointState>("/pong", profile(best_effort))?);
+    let failed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    // Listening, the answers leave from the event loop's thread and this one only watches.
+    let (waiting, _listener) = if listener {
+        let (pong, failed) = (pong.clone(), failed.clone());
+        let l = ping.into_listener(move |m, _| {
+            if pong.publish(answer(m)).is_err() {
+                failed.store(true, std::sync::atomic::Ordering::Relaxed);
             }
         });
-        println!("READY");
-        while Instant::now() < end && !node.shutdown_requested() {
-            if failed.load(std::sync::atomic::Ordering::Relaxed) {
-                bail!("publishing a pong failed");
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
-        return Ok(());
-    }
+        (None, Some(l))
+    } else {
+        (Some(ping), None)
+    };
     println!("READY");
+    let end = Instant::now() + Duration::from_secs_f64(duration);
     while Instant::now() < end && !node.shutdown_requested() {
-        if let Some(m) = ping.wait(Duration::from_millis(200))? {
-            pong.publish(answer(m))?;
+        match &waiting {
+            Some(ping) => {
+                if let Some(m) = ping.wait(Duration::from_millis(200))? {
+                    pong.publish(answer(m))?;
+                }
+            }
+            None if failed.load(std::sync::atomic::Ordering::Relaxed) => {
+                bail!("publishing a pong failed")
+            }
+            None => std::thread::sleep(Duration::from_millis(50)),
         }
     }
     Ok(())
@@ -568,7 +570,6 @@ fn python_peer() -> Option<(PathBuf, PathBuf)> {
     (py.is_file() && script.is_file()).then_some((py, script))
 }
 
-/// Our ping (`a`) against our pong, started here, polling `pong_spin_us` for each ping.
 /// Our pong's flags matching the ping's `a`: both ends must agree on the reliability (a
 /// reliable reader never matches a best-effort writer), and a listening ping pairs with a
 /// listening pong.
@@ -583,6 +584,7 @@ fn pong_flags(a: &PingArgs) -> Vec<&'static str> {
     f
 }
 
+/// Our ping (`a`) against our pong, started here, polling `pong_spin_us` for each ping.
 fn our_pair(me: &Path, a: &PingArgs, pong_spin_us: u64) -> anyhow::Result<Stats> {
     let _p = spawn_ready({
         let mut c = Command::new(me);
@@ -601,12 +603,7 @@ fn ping_flags(a: &PingArgs) -> Vec<String> {
         format!("--warmup={}", a.warmup),
         format!("--spin-us={}", a.spin_us),
     ];
-    if a.best_effort {
-        f.push("--best-effort".into());
-    }
-    if a.listener {
-        f.push("--listener".into());
-    }
+    f.extend(pong_flags(a).into_iter().map(String::from));
     f
 }
 

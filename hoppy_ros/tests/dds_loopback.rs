@@ -313,11 +313,7 @@ fn a_listener_answers_every_sample_in_order_from_the_event_loop_thread() {
         .unwrap();
     connect(&ask, &asked);
     // Matched the other way too before the stream starts.
-    let probe = b
-        .publisher::<JointState>("/answer", qos::SENSOR_STREAM)
-        .unwrap();
-    connect(&probe, &answers);
-    drop(probe);
+    connect(&answer, &answers);
 
     // Waiting in the reader's cache before the listener exists.
     for seq in 1..=5 {
