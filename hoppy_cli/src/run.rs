@@ -69,8 +69,10 @@ pub struct RunArgs {
     pub sim_params: Vec<String>,
     /// Busy-poll (yielding the core between looks) for the other node's reply up to this long
     /// before blocking, in the simulator and the controller (s, 0 to 0.1; the nodes'
-    /// `spin_wait`). Default 0 when the nodes are pinned (`--cpu`), else 0.0003 in lockstep
-    /// and 0 in realtime.
+    /// `spin_wait`; in realtime the simulator also polls the clock for the last this long
+    /// before each tick). Default: in lockstep 0 when the nodes are pinned (`--cpu`), else
+    /// 0.0003; in realtime 0.002 when pinned (the nodes never sleep: one CPU stays busy for
+    /// the run), else 0.
     #[arg(long, value_name = "SECONDS")]
     pub spin_wait: Option<f64>,
     /// Run the simulator and the controller on one CPU (the nodes' `cpu_affinity`): `auto`
@@ -94,14 +96,25 @@ pub struct RunArgs {
 /// realtime the next sample is a whole period away, so polling would only burn the core.
 pub const LOCKSTEP_SPIN_WAIT: f64 = 0.0003;
 
+/// How long the nodes poll by default in realtime when pinned to one CPU: two 1 kHz periods,
+/// so neither ever sleeps. A thread that sleeps to each tick lets the vCPU halt, and this VM
+/// then wakes it over 1 ms late 1.5-2.8 times a second; on a CPU kept busy by the two polling
+/// nodes (each yielding to the other and to the DDS threads) 60 s runs had 24 and 71 late
+/// commands, against 594 and 162 sleeping (LOOP.md). Polling backs off while another
+/// process contends for the CPU.
+pub const REALTIME_SPIN_WAIT: f64 = 0.002;
+
 /// The nodes' `spin_wait`: the user's, checked against the nodes' range, or the default for
-/// the stepping. Nodes pinned to one CPU do not poll by default: the reply they would poll
-/// for needs that CPU (measured: 17-18x real time either way, LOOP.md).
+/// the stepping. In lockstep nodes pinned to one CPU do not poll by default: the reply they
+/// would poll for needs that CPU (measured: 17-18x real time either way, LOOP.md); in
+/// realtime only pinned nodes do: spread over the CPUs, two polling nodes keep both busy and
+/// their DDS threads wait for them.
 pub fn spin_wait(requested: Option<f64>, stepping: &str, pinned: bool) -> Result<f64> {
     match requested {
         Some(s) if s.is_finite() && (0.0..=0.1).contains(&s) => Ok(s),
         Some(s) => bail!("--spin-wait must be between 0 and 0.1 s, got {s}"),
         None if stepping == "lockstep" && !pinned => Ok(LOCKSTEP_SPIN_WAIT),
+        None if stepping == "realtime" && pinned => Ok(REALTIME_SPIN_WAIT),
         None => Ok(0.0),
     }
 }
@@ -767,6 +780,10 @@ mod tests {
         );
         assert_eq!(spin_wait(None, "lockstep", true).unwrap(), 0.0);
         assert_eq!(spin_wait(None, "realtime", false).unwrap(), 0.0);
+        assert_eq!(
+            spin_wait(None, "realtime", true).unwrap(),
+            REALTIME_SPIN_WAIT
+        );
         assert_eq!(spin_wait(Some(0.0), "lockstep", false).unwrap(), 0.0);
         assert_eq!(spin_wait(Some(0.002), "realtime", true).unwrap(), 0.002);
         for bad in [-1e-6, 0.2, f64::NAN, f64::INFINITY] {

@@ -31,6 +31,28 @@ fn stop_for(pid: u32, how_long: Duration) -> Result<(), String> {
 }
 
 /// `key=value` from the simulator's final log line.
+/// Waits until every thread of `pid` is in the stopped state (`T` in its `stat`).
+fn wait_until_stopped(pid: u32) {
+    let end = std::time::Instant::now() + Duration::from_secs(5);
+    let stopped = || -> bool {
+        let Ok(tasks) = std::fs::read_dir(format!("/proc/{pid}/task")) else {
+            return false;
+        };
+        tasks.flatten().all(|t| {
+            std::fs::read_to_string(t.path().join("stat"))
+                // The state follows the command name's closing parenthesis.
+                .is_ok_and(|st| {
+                    st.rsplit_once(") ")
+                        .is_some_and(|(_, rest)| rest.starts_with('T'))
+                })
+        })
+    };
+    while !stopped() {
+        assert!(std::time::Instant::now() < end, "{pid} did not stop");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 fn final_counter(log: &str, key: &str) -> u64 {
     let line = log
         .lines()
@@ -201,6 +223,8 @@ fn wait_for_all_acked_waits_for_a_stopped_subscriber() {
 
     let pid = Pid::from_raw(sim.0.id() as i32);
     kill(pid, Signal::SIGSTOP).expect("SIGSTOP");
+    // The signal stops the threads asynchronously: one still running could acknowledge.
+    wait_until_stopped(sim.0.id());
     commands.publish(command(&last)).expect("publish");
     let acked_while_stopped = commands.wait_for_all_acked(Duration::from_millis(300));
     kill(pid, Signal::SIGCONT).expect("SIGCONT");

@@ -31,6 +31,7 @@ pub use node::{Node, NodeBuilder, Publisher, Subscription};
 pub use param_value::{ParamKind, ParamType, ParamValue};
 pub use params::{Param, ParamDecl, ParamStore};
 pub use shutdown::Shutdown;
+pub use spin_backoff::DeadlineWait;
 
 /// Re-exported so node crates need not depend on them directly.
 pub use hoppy_msgs as msgs;

@@ -22,7 +22,7 @@ use crate::param_value::{ParamKind, ParamValue};
 use crate::params::{Overrides, Param, ParamDecl, ParamStore};
 use crate::params_file::ParamsFile;
 use crate::shutdown::Shutdown;
-use crate::spin_backoff::{self, SpinBackoff};
+use crate::spin_backoff;
 use crate::wire::{message_type_name, Wire};
 use crate::{qos, Result, RosError};
 
@@ -351,8 +351,6 @@ pub struct Subscription<T: RosMessage> {
     received: AtomicU64,
     errors: AtomicU64,
     spin_ns: AtomicU64,
-    /// Stops polling for a while when the cores are contended (see [`Self::set_spin`]).
-    spin_backoff: Mutex<SpinBackoff>,
 }
 
 /// Waits shorter than this get the deadline timer. mio rounds a poll's timeout up to whole
@@ -412,8 +410,9 @@ impl<T: RosMessage> Subscription<T> {
     /// threads that deliver the sample are not starved on a machine with few cores. When a
     /// yield gives the core away for a time slice (another process is busy on it, even at
     /// `nice 19`), the poller would queue behind it while a blocked thread is woken ahead of
-    /// it: that wait blocks, and when it happens twice in a short while the next waits block
-    /// without polling for a while (`spin_backoff`).
+    /// it: that wait blocks, and when it happens twice in a short while the waiting thread's
+    /// next waits block without polling for a while (`spin_backoff`; one back-off per
+    /// thread, whatever it waits for).
     pub fn set_spin(&self, spin: Duration) {
         let ns = u64::try_from(spin.as_nanos()).unwrap_or(u64::MAX);
         self.spin_ns.store(ns, Ordering::Relaxed);
@@ -424,20 +423,17 @@ impl<T: RosMessage> Subscription<T> {
         let start = std::time::Instant::now();
         let deadline = start + timeout;
         let spin = Duration::from_nanos(self.spin_ns.load(Ordering::Relaxed)).min(timeout);
-        if !spin.is_zero() {
-            let mut backoff = self.spin_backoff.lock().unwrap_or_else(|e| e.into_inner());
-            if backoff.may_spin() {
-                while start.elapsed() < spin {
-                    if let Some(x) = self.take_with_info()? {
-                        return Ok(Some(x));
-                    }
-                    let before = std::time::Instant::now();
-                    std::thread::yield_now();
-                    if before.elapsed() > spin_backoff::YIELD_LIMIT {
-                        // This wait blocks now; the back-off decides about the next ones.
-                        backoff.contended(std::time::Instant::now());
-                        break;
-                    }
+        if !spin.is_zero() && spin_backoff::may_spin(start) {
+            while start.elapsed() < spin {
+                if let Some(x) = self.take_with_info()? {
+                    return Ok(Some(x));
+                }
+                let before = std::time::Instant::now();
+                let switched = spin_backoff::yield_switched();
+                if switched && before.elapsed() > spin_backoff::YIELD_LIMIT {
+                    // This wait blocks now; the back-off decides about the next ones.
+                    spin_backoff::contended(std::time::Instant::now());
+                    break;
                 }
             }
         }
@@ -685,7 +681,6 @@ impl Node {
             received: AtomicU64::new(0),
             errors: AtomicU64::new(0),
             spin_ns: AtomicU64::new(0),
-            spin_backoff: Mutex::new(SpinBackoff::default()),
         })
     }
 

@@ -1,52 +1,167 @@
-//! When a subscription that polls for its next sample should stop polling for a while.
+//! When a thread that polls (a subscription for its next sample, a realtime loop for its
+//! next tick: [`DeadlineWait`]) should stop polling for a while.
 //!
 //! Polling pays when the cores are otherwise idle: a blocked thread lets its vCPU halt, and
 //! waking it costs more than a lockstep reply. It is harmful when another process is busy on
 //! the same cores, even at `nice 19`: the poller's `sched_yield` hands the core to that
 //! process for a whole time slice (milliseconds), while a blocked thread would have been
 //! woken ahead of it. Measured: two `nice 19` busy loops took a polling lockstep loop from 13x
-//! to 0.9-1.6x real time; with this back-off, 8-10x, as blocking does.
+//! to 0.9-1.6x real time; with this back-off, 8-10x, as blocking does. Telling a busy process
+//! from the rest (session 21): most long yields of two polling realtime nodes on one CPU
+//! were the nodes' own threads, and some the host taking the vCPU away; counted as
+//! contention, they stopped the loop's polling for seconds every few seconds.
 
 use std::time::{Duration, Instant};
 
 /// A `sched_yield` that took longer than this ran a thread outside the loop for a time
 /// slice: the core is contended. (The loop's own threads, ours and the peer's, run for tens
-/// of microseconds per sample; a busy process's slice is milliseconds.)
+/// of microseconds per sample, a few hundred at times; a busy process's slice is
+/// milliseconds.)
 pub(crate) const YIELD_LIMIT: Duration = Duration::from_micros(200);
-/// Two contended yields within this long start the back-off; one alone is a kernel thread or
-/// an interrupt, not a busy neighbour.
+/// This many contended yields (another thread ran, for longer than [`YIELD_LIMIT`]) within
+/// [`CONTENTION_WINDOW`] start the back-off; one alone is a kernel thread or a burst of the
+/// loop's own work.
+pub(crate) const CONTENDED_YIELDS: u32 = 2;
+/// See [`CONTENDED_YIELDS`].
 pub(crate) const CONTENTION_WINDOW: Duration = Duration::from_millis(100);
-/// How many waits block without polling after the back-off starts (about a second of a fast
-/// lockstep loop, then polling is tried again).
-pub(crate) const BACKOFF_WAITS: u64 = 10_000;
+/// How long waits block without polling once the back-off starts; then polling is tried
+/// again. A back-off that follows the last one within [`CALM`] of polling lasts twice as
+/// long as it, up to 32 times this: against a busy process each try costs late steps.
+pub(crate) const BACKOFF: Duration = Duration::from_secs(1);
+/// How long polling must go on without a back-off for the next one to be [`BACKOFF`] again.
+pub(crate) const CALM: Duration = Duration::from_secs(10);
+/// The longest back-off is `BACKOFF << MAX_DOUBLINGS`.
+const MAX_DOUBLINGS: u32 = 5;
+
+/// Yields the core; whether another thread ran meanwhile (true when that cannot be told). A
+/// long yield in which this thread kept the CPU was the host taking the vCPU away (this VM's
+/// spinning loops see 0.2-3 ms gaps every few seconds) or an interrupt, which sleeping would
+/// not have avoided.
+pub(crate) fn yield_switched() -> bool {
+    let switches = involuntary_switches();
+    std::thread::yield_now();
+    switches.is_none() || involuntary_switches() != switches
+}
+
+/// This thread's involuntary context switches (a `sched_yield` that lets another thread run
+/// is one).
+fn involuntary_switches() -> Option<i64> {
+    // SAFETY: getrusage only writes the struct it is given.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let rc = unsafe { libc::getrusage(libc::RUSAGE_THREAD, &mut usage) };
+    (rc == 0).then_some(usage.ru_nivcsw)
+}
+
+/// Whether a wait of this thread starting at `now` may poll.
+pub(crate) fn may_spin(now: Instant) -> bool {
+    THREAD_BACKOFF.with_borrow_mut(|b| b.may_spin(now))
+}
+
+/// This thread had a contended yield at `now`.
+pub(crate) fn contended(now: Instant) {
+    THREAD_BACKOFF.with_borrow_mut(|b| b.contended(now));
+}
+
+thread_local! {
+    /// One per thread: contention is a property of the CPU a thread runs on, whatever it
+    /// waits for (the simulator polls for its command, then for its tick).
+    static THREAD_BACKOFF: std::cell::RefCell<SpinBackoff> =
+        std::cell::RefCell::new(SpinBackoff::default());
+}
 
 #[derive(Debug, Default)]
-pub(crate) struct SpinBackoff {
-    /// Waits left that block without polling.
-    waits_left: u64,
-    /// When a yield last gave the core away for a time slice.
-    last_contended: Option<Instant>,
+struct SpinBackoff {
+    /// Until when waits block without polling.
+    until: Option<Instant>,
+    /// When the current window of contended yields began, and how many it has seen.
+    window: Option<(Instant, u32)>,
+    /// How often the back-off has doubled since polling was last calm.
+    doublings: u32,
+    /// When the last back-off ended (polling was tried again).
+    polling_since: Option<Instant>,
 }
 
 impl SpinBackoff {
-    /// Whether this wait may poll (counts the wait off the back-off if not).
-    pub(crate) fn may_spin(&mut self) -> bool {
-        if self.waits_left > 0 {
-            self.waits_left -= 1;
-            false
-        } else {
-            true
+    /// Whether a wait starting at `now` may poll.
+    fn may_spin(&mut self, now: Instant) -> bool {
+        match self.until {
+            Some(t) if now < t => false,
+            Some(t) => {
+                self.until = None;
+                self.polling_since = Some(t);
+                true
+            }
+            None => true,
         }
     }
 
     /// A yield at `now` took longer than [`YIELD_LIMIT`].
-    pub(crate) fn contended(&mut self, now: Instant) {
-        match self.last_contended {
-            Some(t) if now.saturating_duration_since(t) < CONTENTION_WINDOW => {
-                self.waits_left = BACKOFF_WAITS;
-                self.last_contended = None;
+    fn contended(&mut self, now: Instant) {
+        let seen = match self.window {
+            Some((start, n)) if now.saturating_duration_since(start) < CONTENTION_WINDOW => n + 1,
+            _ => {
+                self.window = Some((now, 1));
+                return;
             }
-            _ => self.last_contended = Some(now),
+        };
+        if seen >= CONTENDED_YIELDS {
+            let calm = self
+                .polling_since
+                .is_none_or(|t| now.saturating_duration_since(t) >= CALM);
+            if calm {
+                self.doublings = 0;
+            }
+            let backoff = BACKOFF * (1 << self.doublings);
+            self.doublings = (self.doublings + 1).min(MAX_DOUBLINGS);
+            self.until = Some(now + backoff);
+            self.window = None;
+            tracing::debug!("cores contended: blocking instead of polling for {backoff:?}");
+        } else if let Some((_, n)) = self.window.as_mut() {
+            *n = seen;
+        }
+    }
+}
+
+/// Waits to a deadline (a realtime loop's next tick): asleep until `spin` before it, then
+/// polling the clock, yielding between looks, so that the thread keeps its vCPU awake. Paced
+/// at 1 kHz on this VM a thread that sleeps to each tick wakes over 1 ms late 1.5-2.8 times a
+/// second, one that spins about 0.15 times (`loop_bench jitter`); and a CPU that never halts
+/// wakes the loop's other threads (the peer node's, the DDS event loops) at once. Like a
+/// subscription's polling it backs off to sleeping while another process contends for the
+/// core.
+#[derive(Debug, Default)]
+pub struct DeadlineWait {
+    spin: Duration,
+}
+
+impl DeadlineWait {
+    /// Spins for the last `spin` before each deadline (zero: only sleeps).
+    pub fn new(spin: Duration) -> Self {
+        DeadlineWait { spin }
+    }
+
+    /// Returns at or after `deadline` (at once if it has passed).
+    pub fn wait_until(&self, deadline: Instant) {
+        let now = Instant::now();
+        if deadline <= now {
+            return;
+        }
+        if self.spin.is_zero() || !may_spin(now) {
+            std::thread::sleep(deadline - now);
+            return;
+        }
+        if let Some(asleep) = (deadline - now).checked_sub(self.spin) {
+            std::thread::sleep(asleep);
+        }
+        while Instant::now() < deadline {
+            let switched = yield_switched();
+            // The loop's own threads (the peer node's, the event loops) run inside these
+            // yields, at times for several hundred microseconds, which is the point; a yield
+            // that ended well past the tick gave the CPU to something that made us late.
+            let now = Instant::now();
+            if switched && now > deadline + YIELD_LIMIT {
+                contended(now);
+            }
         }
     }
 }
@@ -62,7 +177,10 @@ mod tests {
         for i in 0..5 {
             // One contended yield every 150 ms: further apart than the window.
             b.contended(t0 + Duration::from_millis(150 * i));
-            assert!(b.may_spin(), "contention {i}");
+            assert!(
+                b.may_spin(t0 + Duration::from_millis(150 * i)),
+                "contention {i}"
+            );
         }
     }
 
@@ -70,15 +188,64 @@ mod tests {
     fn repeated_contention_blocks_for_the_back_off_then_polls_again() {
         let mut b = SpinBackoff::default();
         let t0 = Instant::now();
-        b.contended(t0);
-        assert!(b.may_spin());
-        b.contended(t0 + Duration::from_millis(3));
-        for _ in 0..BACKOFF_WAITS {
-            assert!(!b.may_spin());
+        // A few long yields in a burst (the host taking the vCPU) are not a busy neighbour.
+        let ms = |n: u64| t0 + Duration::from_millis(n);
+        for i in 0..u64::from(CONTENDED_YIELDS) - 1 {
+            b.contended(ms(3 * i));
+            assert!(b.may_spin(ms(3 * i)), "contention {i}");
         }
-        assert!(b.may_spin(), "polling is tried again after the back-off");
+        b.contended(ms(30));
+        assert!(!b.may_spin(ms(30)));
+        assert!(!b.may_spin(ms(30) + BACKOFF - Duration::from_millis(1)));
+        let after = ms(30) + BACKOFF;
+        assert!(
+            b.may_spin(after),
+            "polling is tried again after the back-off"
+        );
         // A fresh start: one contended yield after the back-off is not enough again.
-        b.contended(t0 + Duration::from_secs(5));
-        assert!(b.may_spin());
+        b.contended(after);
+        assert!(b.may_spin(after));
+    }
+
+    #[test]
+    fn back_offs_in_a_row_double_and_calm_polling_resets_them() {
+        let mut b = SpinBackoff::default();
+        let mut now = Instant::now();
+        let back_off = |b: &mut SpinBackoff, now: Instant| {
+            for _ in 0..CONTENDED_YIELDS {
+                b.contended(now);
+            }
+            assert!(!b.may_spin(now));
+        };
+        for doubling in 0..=MAX_DOUBLINGS + 1 {
+            back_off(&mut b, now);
+            let length = BACKOFF * (1 << doubling.min(MAX_DOUBLINGS));
+            assert!(
+                !b.may_spin(now + length - Duration::from_millis(1)),
+                "{doubling}"
+            );
+            now += length;
+            assert!(b.may_spin(now), "{doubling}");
+            // Contended again soon after polling resumed.
+            now += Duration::from_millis(500);
+        }
+        // Calm polling for CALM: the next back-off is the short one again.
+        now += CALM;
+        back_off(&mut b, now);
+        assert!(b.may_spin(now + BACKOFF));
+    }
+
+    #[test]
+    fn a_deadline_wait_returns_at_its_deadline_spinning_or_not() {
+        for spin in [
+            Duration::ZERO,
+            Duration::from_millis(1),
+            Duration::from_millis(50),
+        ] {
+            let w = DeadlineWait::new(spin);
+            let deadline = Instant::now() + Duration::from_millis(5);
+            w.wait_until(deadline);
+            assert!(Instant::now() >= deadline, "spin {spin:?}");
+        }
     }
 }

@@ -478,8 +478,9 @@ fn declare_params(node: &Node) -> Result<NodeParams> {
             0.0,
             0.0,
             0.1,
-            "busy-poll (yielding) for a step's command up to this long before blocking: less \
-             latency for up to this much CPU per step (s, wall clock; 0: block at once)",
+            "busy-poll (yielding) for a step's command up to this long before blocking, and in \
+             realtime for the last this long before each tick: less latency for up to this \
+             much CPU per step (s, wall clock; 0: block at once)",
         )?,
     })
 }
@@ -696,6 +697,7 @@ fn step_loop(
     let vmax = model.motor(hoppy_description::Actuator::Hip).max_voltage;
     let mut check = MotorVoltageCheck::new(&ACTUATED, vmax * 1.0001);
     let mut got_first_command = false;
+    let tick_wait = hoppy_ros::DeadlineWait::new(cfg.spin_wait);
     let mut last_cmd: Option<(u64, [f64; 2])> = None;
     let mut last_diag = Instant::now();
     let mut last_liftoff: Option<PreviousLiftoff> = None;
@@ -796,9 +798,9 @@ fn step_loop(
                         break;
                     }
                     if answered {
-                        // This step's command is here: sleep to the tick (no spinning; later
-                        // arrivals are taken at the next step).
-                        std::thread::sleep(left);
+                        // This step's command is here: wait for the tick (later arrivals are
+                        // taken at the next step), polling its last `spin_wait`.
+                        tick_wait.wait_until(next_tick);
                         break;
                     }
                     let Some(mv) = io.commands.wait(left)? else {
