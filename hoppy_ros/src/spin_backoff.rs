@@ -15,9 +15,10 @@ use std::time::{Duration, Instant};
 
 /// A `sched_yield` that took longer than this ran a thread outside the loop for a time
 /// slice: the core is contended. (The loop's own threads, ours and the peer's, run for tens
-/// of microseconds per sample, a few hundred at times; a busy process's slice is
-/// milliseconds.)
-pub(crate) const YIELD_LIMIT: Duration = Duration::from_micros(200);
+/// of microseconds per sample and for 200-500 µs at times, e.g. the DDS event loops' 100 ms
+/// timers; a busy process's slice measured 2-5 ms. With 200 µs here, two polling realtime
+/// nodes took their own work for contention and polled in only part of a run.)
+pub(crate) const YIELD_LIMIT: Duration = Duration::from_millis(1);
 /// This many contended yields (another thread ran, for longer than [`YIELD_LIMIT`]) within
 /// [`CONTENTION_WINDOW`] start the back-off; one alone is a kernel thread or a burst of the
 /// loop's own work.
@@ -156,8 +157,8 @@ impl DeadlineWait {
         while Instant::now() < deadline {
             let switched = yield_switched();
             // The loop's own threads (the peer node's, the event loops) run inside these
-            // yields, at times for several hundred microseconds, which is the point; a yield
-            // that ended well past the tick gave the CPU to something that made us late.
+            // yields, which is the point; a yield that ended well past the tick gave the CPU
+            // to something that made us late.
             let now = Instant::now();
             if switched && now > deadline + YIELD_LIMIT {
                 contended(now);
