@@ -30,7 +30,6 @@ fn stop_for(pid: u32, how_long: Duration) -> Result<(), String> {
     kill(pid, Signal::SIGCONT).map_err(|e| format!("SIGCONT {pid}: {e}"))
 }
 
-/// `key=value` from the simulator's final log line.
 /// Waits until every thread of `pid` is in the stopped state (`T` in its `stat`).
 fn wait_until_stopped(pid: u32) {
     let end = std::time::Instant::now() + Duration::from_secs(5);
@@ -53,6 +52,7 @@ fn wait_until_stopped(pid: u32) {
     }
 }
 
+/// `key=value` from the simulator's final log line.
 fn final_counter(log: &str, key: &str) -> u64 {
     let line = log
         .lines()
