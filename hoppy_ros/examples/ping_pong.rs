@@ -64,6 +64,9 @@ enum Cmd {
         /// Exit after this many seconds.
         #[arg(long, default_value_t = 120.0)]
         duration: f64,
+        /// Busy-poll for the next ping this many microseconds before blocking.
+        #[arg(long, default_value_t = 0)]
+        spin_us: u64,
     },
 }
 
@@ -421,6 +424,7 @@ fn udp_ping(a: &PingArgs) -> anyhow::Result<Stats> {
     sock.connect(("127.0.0.1", UDP_PORT))?;
     sock.set_read_timeout(Some(Duration::from_millis(100)))?;
     let mut buf = [0u8; 256];
+    let spin = Duration::from_micros(a.spin_us);
     let payload = [0u8; 120]; // about a JointState in CDR
     let period = Duration::from_secs_f64(1.0 / a.rate);
     let mut rtts = Vec::with_capacity(a.count);
@@ -432,7 +436,7 @@ fn udp_ping(a: &PingArgs) -> anyhow::Result<Stats> {
         let t0 = Instant::now();
         sock.send(&msg)?;
         let mut got = false;
-        while let Ok(n) = sock.recv(&mut buf) {
+        while let Ok(n) = udp_receive(&sock, spin, |s| s.recv(&mut buf)) {
             if n >= 8 && buf[..8] == seq.to_le_bytes() {
                 got = true;
                 break;
@@ -451,18 +455,47 @@ fn udp_ping(a: &PingArgs) -> anyhow::Result<Stats> {
     Ok(Stats::from(rtts, lost))
 }
 
-fn udp_pong(duration: f64) -> anyhow::Result<()> {
+fn udp_pong(duration: f64, spin_us: u64) -> anyhow::Result<()> {
     let sock = UdpSocket::bind(("127.0.0.1", UDP_PORT))?;
     sock.set_read_timeout(Some(Duration::from_millis(200)))?;
     println!("READY");
     let end = Instant::now() + Duration::from_secs_f64(duration);
+    let spin = Duration::from_micros(spin_us);
     let mut buf = [0u8; 2048];
     while Instant::now() < end {
-        if let Ok((n, from)) = sock.recv_from(&mut buf) {
+        if let Ok((n, from)) = udp_receive(&sock, spin, |s| s.recv_from(&mut buf)) {
             sock.send_to(&buf[..n], from)?;
         }
     }
     Ok(())
+}
+
+/// `recv` on `sock`, first polling it (non-blocking, yielding between looks) for `spin`, as
+/// our subscriptions' `set_spin` does, then blocking with the socket's read timeout.
+fn udp_receive<T>(
+    sock: &UdpSocket,
+    spin: Duration,
+    mut recv: impl FnMut(&UdpSocket) -> std::io::Result<T>,
+) -> std::io::Result<T> {
+    if !spin.is_zero() {
+        let start = Instant::now();
+        sock.set_nonblocking(true)?;
+        let polled = loop {
+            match recv(sock) {
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+                other => break Some(other),
+            }
+            if start.elapsed() >= spin {
+                break None;
+            }
+            std::thread::yield_now();
+        };
+        sock.set_nonblocking(false)?;
+        if let Some(r) = polled {
+            return r;
+        }
+    }
+    recv(sock)
 }
 
 struct Peer(Child);
@@ -625,7 +658,7 @@ fn pair_on_cpu(
     let _p = spawn_ready({
         let mut c = Command::new(me);
         placed(&mut c);
-        c.arg(pong);
+        c.args([pong, "--spin-us", &a.spin_us.to_string()]);
         if pong == "pong" {
             c.args(pong_flags(a));
         }
@@ -695,6 +728,7 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
 
     // Both processes on one CPU (each hand-off a context switch, never the wake-up of a
     // halted CPU; what `hoppy run` does for its nodes), raw UDP placed the same way.
+    let free_udp_p50 = udp.p50;
     let one_cpu = hoppy_ros::scheduling::idlest_cpu(Duration::from_millis(50), 0);
     let pinned = match one_cpu {
         Some(cpu) => {
@@ -719,6 +753,34 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                 format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}, listeners"),
                 listening.clone(),
             ));
+            // Both ends polling on that CPU, raw UDP too: it never halts (the realtime
+            // simulator's and controller's default in `hoppy run`).
+            let spinning = PingArgs {
+                spin_us: POLLING_SPIN_US,
+                ..a.clone()
+            };
+            let udp_polling = pair_on_cpu(&me, &spinning, ("udp-pong", "udp-ping"), cpu, false)?;
+            println!("{}", udp_polling.line("udp-one-cpu-polling"));
+            rows.push((
+                format!("raw UDP, both on CPU {cpu}, both polling {POLLING_SPIN_US} us"),
+                udp_polling.clone(),
+            ));
+            let ours_polling = pair_on_cpu(&me, &spinning, ("pong", "ping"), cpu, false)?;
+            println!("{}", ours_polling.line("hoppy_ros-one-cpu-polling"));
+            rows.push((
+                format!(
+                    "hoppy_ros <-> hoppy_ros, both on CPU {cpu}, both polling {POLLING_SPIN_US} us"
+                ),
+                ours_polling.clone(),
+            ));
+            println!(
+                "RATIO one CPU, both polling: hoppy_ros p50 {:.2}x the polling raw UDP, {:.2}x the \
+                 blocking one on that CPU, {:.2}x the free raw UDP; p99 {:.0} us",
+                ours_polling.p50 / udp_polling.p50,
+                ours_polling.p50 / udp.p50,
+                ours_polling.p50 / free_udp_p50,
+                ours_polling.p99
+            );
             Some((udp, ours, batch, listening))
         }
         None => {
@@ -815,6 +877,6 @@ fn main() -> anyhow::Result<()> {
             println!("{}", udp_ping(&a)?.line("udp"));
             Ok(())
         }
-        Cmd::UdpPong { duration } => udp_pong(duration),
+        Cmd::UdpPong { duration, spin_us } => udp_pong(duration, spin_us),
     }
 }
