@@ -99,8 +99,9 @@ pub const LOCKSTEP_SPIN_WAIT: f64 = 0.0003;
 /// How long the nodes poll by default in realtime when pinned to one CPU: two 1 kHz periods,
 /// so neither ever sleeps. A thread that sleeps to each tick lets the vCPU halt, and this VM
 /// then wakes it over 1 ms late 1.5-2.8 times a second; on a CPU kept busy by the two polling
-/// nodes (each yielding to the other and to the DDS threads) three 60 s runs had 0, 1 and 4
-/// late commands, against 468 sleeping (LOOP.md). Polling backs off while another
+/// nodes (each yielding to the other and to the DDS threads) 60 s runs had 0-4 late
+/// commands in five of eight, 53-86 in runs with pauses of the VM, against 468 sleeping
+/// (LOOP.md). Polling backs off while another
 /// process contends for the CPU.
 pub const REALTIME_SPIN_WAIT: f64 = 0.002;
 
