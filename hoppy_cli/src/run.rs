@@ -101,8 +101,7 @@ pub const LOCKSTEP_SPIN_WAIT: f64 = 0.0003;
 /// then wakes it over 1 ms late 1.5-2.8 times a second; on a CPU kept busy by the two polling
 /// nodes (each yielding to the other and to the DDS threads) 60 s runs had 0-4 late
 /// commands in five of eight, 53-86 in runs with pauses of the VM, against 468 sleeping
-/// (LOOP.md). Polling backs off while another
-/// process contends for the CPU.
+/// (LOOP.md). Polling backs off while another process contends for the CPU.
 pub const REALTIME_SPIN_WAIT: f64 = 0.002;
 
 /// The nodes' `spin_wait`: the user's, checked against the nodes' range, or the default for

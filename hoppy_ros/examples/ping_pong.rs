@@ -729,6 +729,7 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
     // Both processes on one CPU (each hand-off a context switch, never the wake-up of a
     // halted CPU; what `hoppy run` does for its nodes), raw UDP placed the same way.
     let free_udp_p50 = udp.p50;
+    let mut polling_ratio = None;
     let one_cpu = hoppy_ros::scheduling::idlest_cpu(Duration::from_millis(50), 0);
     let pinned = match one_cpu {
         Some(cpu) => {
@@ -773,14 +774,14 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                 ),
                 ours_polling.clone(),
             ));
-            println!(
+            polling_ratio = Some(format!(
                 "RATIO one CPU, both polling: hoppy_ros p50 {:.2}x the polling raw UDP, {:.2}x the \
                  blocking one on that CPU, {:.2}x the free raw UDP; p99 {:.0} us",
                 ours_polling.p50 / udp_polling.p50,
                 ours_polling.p50 / udp.p50,
                 ours_polling.p50 / free_udp_p50,
                 ours_polling.p99
-            );
+            ));
             Some((udp, ours, batch, listening))
         }
         None => {
@@ -849,6 +850,9 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
             batch1.p99,
             listening1.p99
         );
+    }
+    if let Some(line) = polling_ratio {
+        println!("{line}");
     }
     Ok(())
 }
