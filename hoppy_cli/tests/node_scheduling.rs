@@ -8,7 +8,7 @@
 use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use hoppy_test_support::{netns_command, wait_for_descendant, KillOnDrop};
+use hoppy_test_support::{netns_command, stat_fields, wait_for_descendant, KillOnDrop};
 
 /// `SCHED_BATCH` in `/proc/<pid>/task/<tid>/stat`'s policy field.
 const SCHED_BATCH: u32 = 3;
@@ -31,9 +31,8 @@ fn threads(pid: u32) -> Vec<Thread> {
                 .map(|v| v.trim().to_string())
         };
         let stat = std::fs::read_to_string(task.join("stat")).ok()?;
-        // Fields after "(comm)"; policy is field 41 of proc(5), and this list starts at 3.
-        let rest = &stat[stat.rfind(')')? + 1..];
-        let policy = rest.split_whitespace().nth(41 - 3)?.parse().ok()?;
+        // Policy is field 41 of proc(5), and this list starts at 3.
+        let policy = stat_fields(&stat)?.nth(41 - 3)?.parse().ok()?;
         Some((field("Name:")?, field("Cpus_allowed_list:")?, policy))
     })
     .collect()

@@ -15,7 +15,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
 
-use hoppy_test_support::{netns_command, wait_for_descendant, KillOnDrop};
+use hoppy_test_support::{netns_command, stat_fields, wait_for_descendant, KillOnDrop};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 
@@ -39,11 +39,7 @@ fn wait_until_stopped(pid: u32) {
         };
         tasks.flatten().all(|t| {
             std::fs::read_to_string(t.path().join("stat"))
-                // The state follows the command name's closing parenthesis.
-                .is_ok_and(|st| {
-                    st.rsplit_once(") ")
-                        .is_some_and(|(_, rest)| rest.starts_with('T'))
-                })
+                .is_ok_and(|st| stat_fields(&st).and_then(|mut f| f.next()) == Some("T"))
         })
     };
     while !stopped() {

@@ -47,12 +47,17 @@ pub fn stdout_of(cmd: &mut Command, what: &str) -> String {
     String::from_utf8(out.stdout).expect("utf-8")
 }
 
+/// The fields of a `/proc/<pid>[/task/<tid>]/stat` text after `(comm)`, from the state
+/// (field 3 of proc(5)) on. `stat` is "pid (comm) state ppid ...", and the command may
+/// contain spaces and parentheses: the fields start after the last ')'.
+pub fn stat_fields(stat: &str) -> Option<std::str::SplitWhitespace<'_>> {
+    Some(stat[stat.rfind(')')? + 1..].split_whitespace())
+}
+
 /// The parent of process `pid`, from `/proc/<pid>/stat`.
 fn parent_of(pid: u32) -> Option<u32> {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // "pid (comm) state ppid ...": the command may contain spaces; split after the last ')'.
-    let rest = &stat[stat.rfind(')')? + 1..];
-    rest.split_whitespace().nth(1)?.parse().ok()
+    stat_fields(&stat)?.nth(1)?.parse().ok()
 }
 
 /// A descendant of `root` (up to 16 generations: `scripts/netns` and `unshare` sit between a
@@ -127,5 +132,13 @@ mod tests {
         assert_eq!(parent_of(sleeper), Some(root));
         assert_eq!(descendant(root, "no_such_program"), None);
         let _ = Command::new("kill").arg(sleeper.to_string()).status();
+    }
+
+    #[test]
+    fn stat_fields_start_after_a_command_name_with_spaces_and_parentheses() {
+        let stat = "4242 (a ) b (c)) T 17 4242 0";
+        let fields: Vec<&str> = stat_fields(stat).unwrap().collect();
+        assert_eq!(fields, ["T", "17", "4242", "0"]);
+        assert!(stat_fields("no command name").is_none());
     }
 }
