@@ -429,8 +429,7 @@ impl<T: RosMessage> Subscription<T> {
                     return Ok(Some(x));
                 }
                 let before = std::time::Instant::now();
-                let switched = spin_backoff::yield_switched();
-                if switched && before.elapsed() > spin_backoff::YIELD_LIMIT {
+                if spin_backoff::contended_yield(|| before.elapsed() > spin_backoff::YIELD_LIMIT) {
                     // This wait blocks now; the back-off decides about the next ones.
                     spin_backoff::contended(std::time::Instant::now());
                     break;

@@ -19,11 +19,8 @@ use std::time::{Duration, Instant};
 /// timers; a busy process's slice measured 2-5 ms. With 200 µs here, two polling realtime
 /// nodes took their own work for contention and polled in only part of a run.)
 pub(crate) const YIELD_LIMIT: Duration = Duration::from_millis(1);
-/// This many contended yields (another thread ran, for longer than [`YIELD_LIMIT`]) within
-/// [`CONTENTION_WINDOW`] start the back-off; one alone is a kernel thread or a burst of the
-/// loop's own work.
-pub(crate) const CONTENDED_YIELDS: u32 = 2;
-/// See [`CONTENDED_YIELDS`].
+/// Two contended yields ([`contended_yield`]) within this long start the back-off; one alone
+/// is a kernel thread or a burst of the loop's own work.
 pub(crate) const CONTENTION_WINDOW: Duration = Duration::from_millis(100);
 /// How long waits block without polling once the back-off starts; then polling is tried
 /// again. A back-off that follows the last one within [`CALM`] of polling lasts twice as
@@ -34,14 +31,15 @@ pub(crate) const CALM: Duration = Duration::from_secs(10);
 /// The longest back-off is `BACKOFF << MAX_DOUBLINGS`.
 const MAX_DOUBLINGS: u32 = 5;
 
-/// Yields the core; whether another thread ran meanwhile (true when that cannot be told). A
-/// long yield in which this thread kept the CPU was the host taking the vCPU away (this VM's
-/// spinning loops see 0.2-3 ms gaps every few seconds) or an interrupt, which sleeping would
-/// not have avoided.
-pub(crate) fn yield_switched() -> bool {
+/// Yields the core; whether that was contended: too long by the caller's `too_long` (asked
+/// once, right after the yield) and another thread ran meanwhile (assumed when that cannot
+/// be told). A long yield in which this thread kept the CPU was the host taking the vCPU away
+/// (this VM's spinning loops see 0.2-3 ms gaps every few seconds) or an interrupt, which
+/// sleeping would not have avoided.
+pub(crate) fn contended_yield(too_long: impl FnOnce() -> bool) -> bool {
     let switches = involuntary_switches();
     std::thread::yield_now();
-    switches.is_none() || involuntary_switches() != switches
+    too_long() && (switches.is_none() || involuntary_switches() != switches)
 }
 
 /// This thread's involuntary context switches (a `sched_yield` that lets another thread run
@@ -74,8 +72,8 @@ thread_local! {
 struct SpinBackoff {
     /// Until when waits block without polling.
     until: Option<Instant>,
-    /// When the current window of contended yields began, and how many it has seen.
-    window: Option<(Instant, u32)>,
+    /// When the last contended yield was that did not start a back-off.
+    last_contended: Option<Instant>,
     /// How often the back-off has doubled since polling was last calm.
     doublings: u32,
     /// When the last back-off ended (polling was tried again).
@@ -96,30 +94,26 @@ impl SpinBackoff {
         }
     }
 
-    /// A yield at `now` took longer than [`YIELD_LIMIT`].
+    /// A contended yield at `now`.
     fn contended(&mut self, now: Instant) {
-        let seen = match self.window {
-            Some((start, n)) if now.saturating_duration_since(start) < CONTENTION_WINDOW => n + 1,
-            _ => {
-                self.window = Some((now, 1));
-                return;
-            }
-        };
-        if seen >= CONTENDED_YIELDS {
-            let calm = self
-                .polling_since
-                .is_none_or(|t| now.saturating_duration_since(t) >= CALM);
-            if calm {
-                self.doublings = 0;
-            }
-            let backoff = BACKOFF * (1 << self.doublings);
-            self.doublings = (self.doublings + 1).min(MAX_DOUBLINGS);
-            self.until = Some(now + backoff);
-            self.window = None;
-            tracing::debug!("cores contended: blocking instead of polling for {backoff:?}");
-        } else if let Some((_, n)) = self.window.as_mut() {
-            *n = seen;
+        let second = self
+            .last_contended
+            .is_some_and(|t| now.saturating_duration_since(t) < CONTENTION_WINDOW);
+        if !second {
+            self.last_contended = Some(now);
+            return;
         }
+        let calm = self
+            .polling_since
+            .is_none_or(|t| now.saturating_duration_since(t) >= CALM);
+        if calm {
+            self.doublings = 0;
+        }
+        let backoff = BACKOFF * (1 << self.doublings);
+        self.doublings = (self.doublings + 1).min(MAX_DOUBLINGS);
+        self.until = Some(now + backoff);
+        self.last_contended = None;
+        tracing::debug!("cores contended: blocking instead of polling for {backoff:?}");
     }
 }
 
@@ -154,13 +148,15 @@ impl DeadlineWait {
         if let Some(asleep) = (deadline - now).checked_sub(self.spin) {
             std::thread::sleep(asleep);
         }
-        while Instant::now() < deadline {
-            let switched = yield_switched();
+        let mut now = Instant::now();
+        while now < deadline {
             // The loop's own threads (the peer node's, the event loops) run inside these
             // yields, which is the point; a yield that ended well past the tick gave the CPU
             // to something that made us late.
-            let now = Instant::now();
-            if switched && now > deadline + YIELD_LIMIT {
+            if contended_yield(|| {
+                now = Instant::now();
+                now > deadline + YIELD_LIMIT
+            }) {
                 contended(now);
             }
         }
@@ -189,12 +185,10 @@ mod tests {
     fn repeated_contention_blocks_for_the_back_off_then_polls_again() {
         let mut b = SpinBackoff::default();
         let t0 = Instant::now();
-        // A few long yields in a burst (the host taking the vCPU) are not a busy neighbour.
+        // One contended yield alone is not a busy neighbour.
         let ms = |n: u64| t0 + Duration::from_millis(n);
-        for i in 0..u64::from(CONTENDED_YIELDS) - 1 {
-            b.contended(ms(3 * i));
-            assert!(b.may_spin(ms(3 * i)), "contention {i}");
-        }
+        b.contended(ms(0));
+        assert!(b.may_spin(ms(0)), "one contended yield");
         b.contended(ms(30));
         assert!(!b.may_spin(ms(30)));
         assert!(!b.may_spin(ms(30) + BACKOFF - Duration::from_millis(1)));
@@ -213,9 +207,8 @@ mod tests {
         let mut b = SpinBackoff::default();
         let mut now = Instant::now();
         let back_off = |b: &mut SpinBackoff, now: Instant| {
-            for _ in 0..CONTENDED_YIELDS {
-                b.contended(now);
-            }
+            b.contended(now);
+            b.contended(now);
             assert!(!b.may_spin(now));
         };
         for doubling in 0..=MAX_DOUBLINGS + 1 {
