@@ -425,6 +425,7 @@ fn udp_ping(a: &PingArgs) -> anyhow::Result<Stats> {
     sock.set_read_timeout(Some(Duration::from_millis(100)))?;
     let mut buf = [0u8; 256];
     let spin = Duration::from_micros(a.spin_us);
+    sock.set_nonblocking(!spin.is_zero())?;
     let payload = [0u8; 120]; // about a JointState in CDR
     let period = Duration::from_secs_f64(1.0 / a.rate);
     let mut rtts = Vec::with_capacity(a.count);
@@ -461,6 +462,7 @@ fn udp_pong(duration: f64, spin_us: u64) -> anyhow::Result<()> {
     println!("READY");
     let end = Instant::now() + Duration::from_secs_f64(duration);
     let spin = Duration::from_micros(spin_us);
+    sock.set_nonblocking(!spin.is_zero())?;
     let mut buf = [0u8; 2048];
     while Instant::now() < end {
         if let Ok((n, from)) = udp_receive(&sock, spin, |s| s.recv_from(&mut buf)) {
@@ -470,32 +472,33 @@ fn udp_pong(duration: f64, spin_us: u64) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `recv` on `sock`, first polling it (non-blocking, yielding between looks) for `spin`, as
-/// our subscriptions' `set_spin` does, then blocking with the socket's read timeout.
+/// `recv` on `sock`, first polling it (yielding between looks) for `spin`, as our
+/// subscriptions' `set_spin` does, then blocking with the socket's read timeout. With `spin`
+/// the socket is non-blocking (set once by the caller, so a poll costs one `recv`), and
+/// made blocking only for a wait that outlasts it.
 fn udp_receive<T>(
     sock: &UdpSocket,
     spin: Duration,
     mut recv: impl FnMut(&UdpSocket) -> std::io::Result<T>,
 ) -> std::io::Result<T> {
-    if !spin.is_zero() {
-        let start = Instant::now();
-        sock.set_nonblocking(true)?;
-        let polled = loop {
-            match recv(sock) {
-                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
-                other => break Some(other),
-            }
-            if start.elapsed() >= spin {
-                break None;
-            }
-            std::thread::yield_now();
-        };
-        sock.set_nonblocking(false)?;
-        if let Some(r) = polled {
-            return r;
-        }
+    if spin.is_zero() {
+        return recv(sock);
     }
-    recv(sock)
+    let start = Instant::now();
+    loop {
+        match recv(sock) {
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+            other => return other,
+        }
+        if start.elapsed() >= spin {
+            break;
+        }
+        std::thread::yield_now();
+    }
+    sock.set_nonblocking(false)?;
+    let blocked = recv(sock);
+    sock.set_nonblocking(true)?;
+    blocked
 }
 
 struct Peer(Child);
