@@ -209,6 +209,19 @@ fn drain(sub: &hoppy_ros::Subscription<JointState>, into: &mut Vec<u32>) {
     }
 }
 
+/// Drains `sub` into `into` until `done` holds of it, for at most 10 s.
+fn drain_until(
+    sub: &hoppy_ros::Subscription<JointState>,
+    into: &mut Vec<u32>,
+    done: impl Fn(&[u32]) -> bool,
+) {
+    let end = Instant::now() + Duration::from_secs(10);
+    while !done(into) && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(10));
+        drain(sub, into);
+    }
+}
+
 /// Publishes until `sub` hears `publisher`, then lets the stragglers arrive and drops them:
 /// the two are matched and the stream starts empty.
 fn connect(
@@ -258,11 +271,7 @@ fn readers_joining_and_leaving_mid_stream_get_every_sample_in_order() {
             drain(s, &mut got_d);
         }
     }
-    let end = Instant::now() + Duration::from_secs(10);
-    while got_b.last() != Some(&last) && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(10));
-        drain(&sb, &mut got_b);
-    }
+    drain_until(&sb, &mut got_b, |g| g.last() == Some(&last));
     if let Some((_, s)) = &d {
         std::thread::sleep(Duration::from_millis(100));
         drain(s, &mut got_d);
@@ -342,11 +351,7 @@ fn a_listener_answers_every_sample_in_order_from_the_event_loop_thread() {
         std::thread::sleep(Duration::from_micros(200));
         drain(&answers, &mut got);
     }
-    let end = Instant::now() + Duration::from_secs(10);
-    while got.last() != Some(&last) && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(10));
-        drain(&answers, &mut got);
-    }
+    drain_until(&answers, &mut got, |g| g.last() == Some(&last));
     assert_eq!(got, (1..=last).collect::<Vec<_>>(), "answers");
     let threads = threads.lock().unwrap().clone();
     assert!(
@@ -426,11 +431,7 @@ fn a_panicking_listener_does_not_stop_the_nodes_other_traffic() {
         second.publish(js(seq)).unwrap();
         std::thread::sleep(Duration::from_millis(2));
     }
-    let end = Instant::now() + Duration::from_secs(10);
-    while got.len() < 10 && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(10));
-        drain(&on_second, &mut got);
-    }
+    drain_until(&on_second, &mut got, |g| g.len() >= 10);
     assert_eq!(got, (100..110).collect::<Vec<_>>());
 }
 
