@@ -677,6 +677,12 @@ fn pair_on_cpu(
         .with_context(|| format!("{ping} on CPU {cpu} printed no STATS line:\n{text}"))
 }
 
+/// Prints `s`'s STATS line as `tag` and adds it to the bench's table as `label`.
+fn row(rows: &mut Vec<(String, Stats)>, label: impl Into<String>, tag: &str, s: &Stats) {
+    println!("{}", s.line(tag));
+    rows.push((label.into(), s.clone()));
+}
+
 fn bench(a: &PingArgs) -> anyhow::Result<()> {
     let me = std::env::current_exe()?;
     if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
@@ -692,12 +698,15 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
         })?;
         udp_ping(a)?
     };
-    println!("{}", udp.line("udp"));
-    rows.push(("raw UDP (Rust, blocking sockets)".into(), udp.clone()));
+    row(&mut rows, "raw UDP (Rust, blocking sockets)", "udp", &udp);
 
     let ours = our_pair(&me, a, 0)?;
-    println!("{}", ours.line("hoppy_ros"));
-    rows.push(("hoppy_ros <-> hoppy_ros (RustDDS)".into(), ours.clone()));
+    row(
+        &mut rows,
+        "hoppy_ros <-> hoppy_ros (RustDDS)",
+        "hoppy_ros",
+        &ours,
+    );
 
     // Both ends take their sample in a listener on the DDS event loop's thread: one thread
     // hand-off less on each leg (RustDDS patch 8).
@@ -706,11 +715,12 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
         ..a.clone()
     };
     let ours_listening = our_pair(&me, &listening, 0)?;
-    println!("{}", ours_listening.line("hoppy_ros-listeners"));
-    rows.push((
-        "hoppy_ros <-> hoppy_ros, listeners".into(),
-        ours_listening.clone(),
-    ));
+    row(
+        &mut rows,
+        "hoppy_ros <-> hoppy_ros, listeners",
+        "hoppy_ros-listeners",
+        &ours_listening,
+    );
 
     // Both ends polling for longer than the ping period: neither ever blocks, so no vCPU
     // halts between messages (each end keeps a core busy). What the blocking row above
@@ -723,11 +733,12 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
         },
         POLLING_SPIN_US,
     )?;
-    println!("{}", polling.line("hoppy_ros-polling"));
-    rows.push((
+    row(
+        &mut rows,
         format!("hoppy_ros <-> hoppy_ros, both polling {POLLING_SPIN_US} us (a busy core each)"),
-        polling.clone(),
-    ));
+        "hoppy_ros-polling",
+        &polling,
+    );
 
     // Both processes on one CPU (each hand-off a context switch, never the wake-up of a
     // halted CPU; what `hoppy run` does for its nodes), raw UDP placed the same way.
@@ -737,26 +748,33 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
     let pinned = match one_cpu {
         Some(cpu) => {
             let udp = pair_on_cpu(&me, a, ("udp-pong", "udp-ping"), cpu, false)?;
-            println!("{}", udp.line("udp-one-cpu"));
-            rows.push((format!("raw UDP, both on CPU {cpu}"), udp.clone()));
+            row(
+                &mut rows,
+                format!("raw UDP, both on CPU {cpu}"),
+                "udp-one-cpu",
+                &udp,
+            );
             let ours = pair_on_cpu(&me, a, ("pong", "ping"), cpu, false)?;
-            println!("{}", ours.line("hoppy_ros-one-cpu"));
-            rows.push((
+            row(
+                &mut rows,
                 format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}"),
-                ours.clone(),
-            ));
+                "hoppy_ros-one-cpu",
+                &ours,
+            );
             let batch = pair_on_cpu(&me, a, ("pong", "ping"), cpu, true)?;
-            println!("{}", batch.line("hoppy_ros-one-cpu-batch"));
-            rows.push((
+            row(
+                &mut rows,
                 format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}, SCHED_BATCH"),
-                batch.clone(),
-            ));
+                "hoppy_ros-one-cpu-batch",
+                &batch,
+            );
             let listening = pair_on_cpu(&me, &listening, ("pong", "ping"), cpu, false)?;
-            println!("{}", listening.line("hoppy_ros-one-cpu-listeners"));
-            rows.push((
+            row(
+                &mut rows,
                 format!("hoppy_ros <-> hoppy_ros, both on CPU {cpu}, listeners"),
-                listening.clone(),
-            ));
+                "hoppy_ros-one-cpu-listeners",
+                &listening,
+            );
             // Both ends polling on that CPU, raw UDP too: it never halts (the realtime
             // simulator's and controller's default in `hoppy run`).
             let spinning = PingArgs {
@@ -764,19 +782,21 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                 ..a.clone()
             };
             let udp_polling = pair_on_cpu(&me, &spinning, ("udp-pong", "udp-ping"), cpu, false)?;
-            println!("{}", udp_polling.line("udp-one-cpu-polling"));
-            rows.push((
+            row(
+                &mut rows,
                 format!("raw UDP, both on CPU {cpu}, both polling {POLLING_SPIN_US} us"),
-                udp_polling.clone(),
-            ));
+                "udp-one-cpu-polling",
+                &udp_polling,
+            );
             let ours_polling = pair_on_cpu(&me, &spinning, ("pong", "ping"), cpu, false)?;
-            println!("{}", ours_polling.line("hoppy_ros-one-cpu-polling"));
-            rows.push((
+            row(
+                &mut rows,
                 format!(
                     "hoppy_ros <-> hoppy_ros, both on CPU {cpu}, both polling {POLLING_SPIN_US} us"
                 ),
-                ours_polling.clone(),
-            ));
+                "hoppy_ros-one-cpu-polling",
+                &ours_polling,
+            );
             polling_ratio = Some(format!(
                 "RATIO one CPU, both polling: hoppy_ros p50 {:.2}x the polling raw UDP, {:.2}x the \
                  blocking one on that CPU, {:.2}x the free raw UDP; p99 {:.0} us",
@@ -803,16 +823,24 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
             c
         })?;
         let s = dds_ping(a)?;
-        println!("{}", s.line("hoppy_ros-cyclone_py"));
-        rows.push(("hoppy_ros <-> Cyclone DDS (Python pong)".into(), s));
+        row(
+            &mut rows,
+            "hoppy_ros <-> Cyclone DDS (Python pong)",
+            "hoppy_ros-cyclone_py",
+            &s,
+        );
     } else {
         println!("SKIP python pong (no .venv or tests/python/ros_pong.py)");
     }
 
     match ddsperf(a)? {
         Some(s) => {
-            println!("{}", s.line("ddsperf"));
-            rows.push(("Cyclone DDS ddsperf (C, per-second medians)".into(), s));
+            row(
+                &mut rows,
+                "Cyclone DDS ddsperf (C, per-second medians)",
+                "ddsperf",
+                &s,
+            );
         }
         None => println!("SKIP ddsperf (install Debian cyclonedds-tools)"),
     }
