@@ -6,7 +6,9 @@
 //!   good (patched in `third_party/rustdds`);
 //! - the simulator, stopped for 300 ms (longer than its 50 ms command timeout), does not run
 //!   the missed steps in a burst on held and then zero commands: the world pauses (a *slip* in
-//!   its diagnostics); a burst made the robot fall.
+//!   its diagnostics); a burst made the robot fall;
+//! - the simulator, stopped eight times for 5 ms (less than its 10 ms lag bound), catches up
+//!   with every step on its own command.
 //!
 //! DDS traffic stays in a private network namespace (`scripts/netns`).
 
@@ -15,7 +17,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
 
-use hoppy_test_support::{netns_command, stat_fields, wait_for_descendant, KillOnDrop};
+use hoppy_test_support::{log_field, netns_command, stat_fields, wait_for_descendant, KillOnDrop};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 
@@ -54,47 +56,90 @@ fn final_counter(log: &str, key: &str) -> u64 {
         .lines()
         .find(|l| l.contains("simulation stopped"))
         .unwrap_or_else(|| panic!("no final simulator line in:\n{log}"));
-    let v = line
-        .split_whitespace()
-        .find_map(|w| w.strip_prefix(&format!("{key}=")))
-        .unwrap_or_else(|| panic!("no {key} in {line}"));
-    v.parse().unwrap_or_else(|_| panic!("{key}={v}"))
+    log_field(line, key).unwrap_or_else(|| panic!("no {key} in {line}"))
+}
+
+/// The two realtime loops of this file, one at a time: each would take the other's CPU time
+/// (and the counts it asserts).
+static ONE_LOOP: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+/// A running `hoppy run --stepping realtime --duration SECS` on ROS domain `domain`.
+struct RealtimeRun {
+    child: KillOnDrop,
+    log: std::thread::JoinHandle<String>,
+    controller: u32,
+    sim: u32,
+}
+
+impl RealtimeRun {
+    fn start(domain: u32, secs: &str) -> Self {
+        let hoppy = Path::new(env!("CARGO_BIN_EXE_hoppy"));
+        let mut child = KillOnDrop(
+            netns_command(hoppy)
+                .env("ROS_DOMAIN_ID", domain.to_string())
+                .args([
+                    "run",
+                    "--stepping",
+                    "realtime",
+                    "--duration",
+                    secs,
+                    "--format",
+                    "csv",
+                    "--verbose",
+                    "--timeout",
+                    "60",
+                ])
+                .stdout(Stdio::piped())
+                .stderr(Stdio::piped())
+                .spawn()
+                .expect("hoppy run"),
+        );
+        let root = child.0.id();
+        let stderr = child.0.stderr.take().expect("stderr");
+        let log = std::thread::spawn(move || {
+            let mut s = String::new();
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                s.push_str(&line);
+                s.push('\n');
+            }
+            s
+        });
+        let controller = wait_for_descendant(root, "hoppy_controller_node", START_TIMEOUT);
+        let sim = wait_for_descendant(root, "hoppy_sim_node", START_TIMEOUT);
+        Self {
+            child,
+            log,
+            controller,
+            sim,
+        }
+    }
+
+    /// Waits for the run's end: its hop table (CSV) and log. Panics if it failed, or with
+    /// `stops`' error (a node had exited before it could be stopped).
+    fn finish(mut self, stops: Result<(), String>) -> (String, String) {
+        let mut csv = String::new();
+        self.child
+            .0
+            .stdout
+            .take()
+            .expect("stdout")
+            .read_to_string(&mut csv)
+            .expect("reading the hop table");
+        let status = self.child.0.wait().expect("hoppy run");
+        let log = self.log.join().expect("log reader");
+        assert!(status.success(), "hoppy run failed:\n{log}");
+        if let Err(e) = stops {
+            panic!("{e}: a node had exited:\n{log}");
+        }
+        (csv, log)
+    }
 }
 
 #[test]
 fn stopped_and_continued_nodes_keep_the_loop_running() {
-    let hoppy = Path::new(env!("CARGO_BIN_EXE_hoppy"));
-    let mut child = KillOnDrop(
-        netns_command(hoppy)
-            .args([
-                "run",
-                "--stepping",
-                "realtime",
-                "--duration",
-                "8",
-                "--format",
-                "csv",
-                "--verbose",
-                "--timeout",
-                "60",
-            ])
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("hoppy run"),
-    );
-    let root = child.0.id();
-    let stderr = child.0.stderr.take().expect("stderr");
-    let log = std::thread::spawn(move || {
-        let mut s = String::new();
-        for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-            s.push_str(&line);
-            s.push('\n');
-        }
-        s
-    });
-    let controller = wait_for_descendant(root, "hoppy_controller_node", START_TIMEOUT);
-    let sim = wait_for_descendant(root, "hoppy_sim_node", START_TIMEOUT);
+    let _one = ONE_LOOP.lock().unwrap_or_else(|e| e.into_inner());
+    let run = RealtimeRun::start(0, "8");
+    let (controller, sim) = (run.controller, run.sim);
     // Let it hop, then stop and continue each node.
     std::thread::sleep(Duration::from_millis(2500));
     let stops = (|| {
@@ -105,21 +150,7 @@ fn stopped_and_continued_nodes_keep_the_loop_running() {
         std::thread::sleep(Duration::from_millis(500));
         stop_for(sim, Duration::from_millis(300))
     })();
-
-    let mut csv = String::new();
-    child
-        .0
-        .stdout
-        .take()
-        .expect("stdout")
-        .read_to_string(&mut csv)
-        .expect("reading the hop table");
-    let status = child.0.wait().expect("hoppy run");
-    let log = log.join().expect("log reader");
-    assert!(status.success(), "hoppy run failed:\n{log}");
-    if let Err(e) = stops {
-        panic!("{e}: a node had exited:\n{log}");
-    }
+    let (csv, log) = run.finish(stops);
 
     // The hop table runs to the end with a real gait (a deaf controller would leave the robot
     // at zero volts: no hops after the stops).
@@ -144,6 +175,35 @@ fn stopped_and_continued_nodes_keep_the_loop_running() {
     // schedule's lag bound raised, measured once): 58 steps at zero volts, the robot fell
     // and the hop check above failed.
     assert!(final_counter(&log, "slips") >= 1, "{log}");
+}
+
+/// A simulator stopped for less than its lag bound (10 ms) catches up, at the controller's
+/// pace: every step caught up still waits for the command answering its state. It used to
+/// run them on the held command (late and missed commands: about one per millisecond
+/// stopped, ~40 here), which a pause of the whole VM also caused. Stops of 5 ms, eight.
+#[test]
+fn a_simulator_stopped_briefly_catches_up_on_its_own_commands() {
+    let _one = ONE_LOOP.lock().unwrap_or_else(|e| e.into_inner());
+    let run = RealtimeRun::start(77, "5");
+    let sim = run.sim;
+    std::thread::sleep(Duration::from_millis(2000));
+    let stops = (|| {
+        for _ in 0..8 {
+            stop_for(sim, Duration::from_millis(5))?;
+            std::thread::sleep(Duration::from_millis(250));
+        }
+        Ok(())
+    })();
+    let (_, log) = run.finish(stops);
+    // Each stop made a step end over a period late (an overrun), unless it was long enough
+    // to slip (a loaded machine's sleep): either way the stops were seen.
+    let seen = final_counter(&log, "overruns") + final_counter(&log, "slips");
+    assert!(seen >= 8, "{seen} overruns and slips for 8 stops:\n{log}");
+    // Misses for other reasons than the stops (the machine's own hiccups) stay possible:
+    // a bound well under the old ~40.
+    let missed = final_counter(&log, "missed");
+    eprintln!("8 stops of 5 ms: {seen} overruns and slips, {missed} missed commands");
+    assert!(missed <= 12, "{missed} missed commands:\n{log}");
 }
 
 /// `Publisher::wait_for_all_acked` (RustDDS patch 10), with which the nodes' final messages

@@ -791,16 +791,18 @@ fn step_loop(
                     );
                     schedule.shift(held);
                 }
-                let next_tick = schedule.end_of_step(k, Instant::now());
+                let end = schedule.end_of_step(k, Instant::now());
                 loop {
-                    let left = next_tick.saturating_duration_since(Instant::now());
-                    if left.is_zero() {
-                        break;
-                    }
                     if answered {
                         // This step's command is here: wait for the tick (later arrivals are
                         // taken at the next step), polling its last `spin_wait`.
-                        tick_wait.wait_until(next_tick);
+                        tick_wait.wait_until(end.tick);
+                        break;
+                    }
+                    let left = end
+                        .command_deadline
+                        .saturating_duration_since(Instant::now());
+                    if left.is_zero() {
                         break;
                     }
                     let Some(mv) = io.commands.wait(left)? else {
@@ -837,7 +839,7 @@ fn step_loop(
                 if got_first_command && !answered {
                     stats.counters.missed += 1;
                 }
-                if Instant::now() > next_tick + Duration::from_nanos(cfg.period_ns) {
+                if Instant::now() > end.tick + Duration::from_nanos(cfg.period_ns) {
                     stats.counters.overruns += 1;
                 }
                 match last_cmd {

@@ -1,12 +1,15 @@
 //! The realtime loop's wall-clock schedule: step `k` runs from `start + k period` to
 //! `start + (k + 1) period`.
 //!
-//! When the process was not scheduled for a while (a loaded machine, a debugger), the loop
-//! finds itself behind. A few periods behind it catches up, so the real-time factor stays 1.
-//! Further behind it drops the backlog instead (a *slip*): running the missed steps in a burst
-//! would simulate them faster than any controller can answer, with the last command held
-//! and, past the command timeout, zero volts: a robot that falls because its simulator was
-//! descheduled. After a slip the simulated world has simply paused, as for a pause request.
+//! When the process was not scheduled for a while (a loaded machine, a debugger, a pause of
+//! the whole VM), the loop finds itself behind. A few periods behind it catches up, so the
+//! real-time factor stays 1, at the controller's pace: each step still gives the controller a
+//! full period after its state was published to answer (the *command deadline*), so a
+//! step caught up is not one on a held command. Further behind it drops the backlog instead (a
+//! *slip*): running the missed steps in a burst would simulate them faster than any controller
+//! can answer, with the last command held and, past the command timeout, zero volts: a robot
+//! that falls because its simulator was descheduled. After a slip the simulated world has
+//! simply paused, as for a pause request.
 
 use std::time::{Duration, Instant};
 
@@ -14,6 +17,19 @@ use std::time::{Duration, Instant};
 /// against the simulator's command timeout (50 ms by default), so that a slip never turns
 /// into steps without a command.
 pub const MAX_LAG: Duration = Duration::from_millis(10);
+
+/// When a step ends and until when it waits for its own command.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StepTimes {
+    /// The step's scheduled end: the next step begins then, not before.
+    pub tick: Instant,
+    /// Until when the step waits for the command that answers its state: one period after
+    /// the state went out, or the tick if that is later. On schedule the state goes out a few
+    /// microseconds after the step's start (the integration and the publishing), behind
+    /// schedule up to the lag bound later. A controller slower than one period still misses;
+    /// a simulator that was descheduled does not make its controller miss.
+    pub command_deadline: Instant,
+}
 
 /// The schedule, and the wall time it gave up.
 #[derive(Debug, Clone)]
@@ -42,9 +58,9 @@ impl Schedule {
         self.start += pause;
     }
 
-    /// The wall time at which step `k`, begun at `now`, should end. Drops the backlog first if
-    /// the step is due more than the allowed lag ago.
-    pub fn end_of_step(&mut self, k: u64, now: Instant) -> Instant {
+    /// When step `k`, whose state was published at `now`, ends and until when it waits for
+    /// its command. Drops the backlog first if the step is due more than the allowed lag ago.
+    pub fn end_of_step(&mut self, k: u64, now: Instant) -> StepTimes {
         let due = self.start + Duration::from_nanos(k * self.period_ns);
         let lag = now.saturating_duration_since(due);
         if lag > self.max_lag {
@@ -57,7 +73,11 @@ impl Schedule {
                  instead of running the missed steps in a burst"
             );
         }
-        self.start + Duration::from_nanos((k + 1) * self.period_ns)
+        let tick = self.start + Duration::from_nanos((k + 1) * self.period_ns);
+        StepTimes {
+            tick,
+            command_deadline: tick.max(now + Duration::from_nanos(self.period_ns)),
+        }
     }
 
     /// Wall time since the start, without the pauses (the slips count: the simulation fell
@@ -89,10 +109,11 @@ mod tests {
         let mut s = Schedule::new(t0, MS, MAX_LAG);
         for k in 0..5 {
             let now = t0 + Duration::from_nanos(k * MS + MS / 3);
-            assert_eq!(
-                s.end_of_step(k, now),
-                t0 + Duration::from_nanos((k + 1) * MS)
-            );
+            let end = s.end_of_step(k, now);
+            assert_eq!(end.tick, t0 + Duration::from_nanos((k + 1) * MS));
+            // The state went out a third of a period into the step: its command may come
+            // a period after that.
+            assert_eq!(end.command_deadline, now + Duration::from_nanos(MS));
         }
         assert_eq!(s.slips(), 0);
     }
@@ -104,7 +125,11 @@ mod tests {
         // Step 3 begins 8 ms late: it ends at its own tick (already past: no sleep), so the
         // next steps run back to back until the loop is on time again.
         let now = t0 + Duration::from_millis(11);
-        assert_eq!(s.end_of_step(3, now), t0 + Duration::from_millis(4));
+        let end = s.end_of_step(3, now);
+        assert_eq!(end.tick, t0 + Duration::from_millis(4));
+        // Its command may still come a period after its state went out: catching up is
+        // not running on held commands.
+        assert_eq!(end.command_deadline, now + Duration::from_millis(1));
         assert_eq!(s.slips(), 0);
         assert_eq!(s.slipped(), Duration::ZERO);
     }
@@ -116,11 +141,12 @@ mod tests {
         // Step 3 was due at 3 ms and begins at 203 ms: it ends a period after it began, and
         // the steps after it keep that pace.
         let now = t0 + Duration::from_millis(203);
-        assert_eq!(s.end_of_step(3, now), now + Duration::from_millis(1));
-        assert_eq!(
-            s.end_of_step(4, now + Duration::from_micros(1500)),
-            now + Duration::from_millis(2)
-        );
+        let end = s.end_of_step(3, now);
+        assert_eq!(end.tick, now + Duration::from_millis(1));
+        assert_eq!(end.command_deadline, end.tick);
+        let end = s.end_of_step(4, now + Duration::from_micros(1500));
+        assert_eq!(end.tick, now + Duration::from_millis(2));
+        assert_eq!(end.command_deadline, now + Duration::from_micros(2500));
         assert_eq!(s.slips(), 1);
         assert_eq!(s.slipped(), Duration::from_millis(200));
     }
@@ -131,7 +157,7 @@ mod tests {
         let mut s = Schedule::new(t0, MS, MAX_LAG);
         s.shift(Duration::from_millis(500));
         let now = t0 + Duration::from_millis(503);
-        assert_eq!(s.end_of_step(3, now), t0 + Duration::from_millis(504));
+        assert_eq!(s.end_of_step(3, now).tick, t0 + Duration::from_millis(504));
         assert_eq!(s.slips(), 0);
     }
 }
