@@ -56,6 +56,9 @@ enum Cmd {
         /// Answer from a listener on the DDS event loop's thread (no hand-off to this one).
         #[arg(long)]
         listener: bool,
+        /// The DDS event loop polls this many microseconds after each event before blocking.
+        #[arg(long, default_value_t = 0)]
+        event_loop_spin_us: u64,
     },
     /// Raw UDP ping.
     UdpPing(PingArgs),
@@ -90,6 +93,10 @@ struct PingArgs {
     /// Take the pong in a listener on the DDS event loop's thread, which timestamps it.
     #[arg(long)]
     listener: bool,
+    /// The DDS event loop polls this many microseconds after each event before blocking
+    /// (both ends: the bench passes it to its pong).
+    #[arg(long, default_value_t = 0)]
+    event_loop_spin_us: u64,
 }
 
 fn profile(best_effort: bool) -> hoppy_ros::QosProfile {
@@ -253,6 +260,7 @@ impl Replies {
 
 fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
     let mut node = NodeBuilder::new("hoppy_ping").logging(false).build()?;
+    node.set_event_loop_spin(Duration::from_micros(a.event_loop_spin_us));
     let ping = node.publisher::<JointState>("/ping", profile(a.best_effort))?;
     let pong = node.subscription::<JointState>("/pong", profile(a.best_effort))?;
     pong.set_spin(Duration::from_micros(a.spin_us));
@@ -383,8 +391,15 @@ fn answer(mut m: JointState) -> JointState {
     m
 }
 
-fn dds_pong(duration: f64, best_effort: bool, spin_us: u64, listener: bool) -> anyhow::Result<()> {
+fn dds_pong(
+    duration: f64,
+    best_effort: bool,
+    spin_us: u64,
+    listener: bool,
+    event_loop_spin: Duration,
+) -> anyhow::Result<()> {
     let mut node = NodeBuilder::new("hoppy_pong").logging(false).build()?;
+    node.set_event_loop_spin(event_loop_spin);
     let ping = node.subscription::<JointState>("/ping", profile(best_effort))?;
     ping.set_spin(Duration::from_micros(spin_us));
     let pong = std::sync::Arc::new(node.publisher::<JointState>("/pong", profile(best_effort))?);
@@ -609,13 +624,16 @@ fn python_peer() -> Option<(PathBuf, PathBuf)> {
 /// Our pong's flags matching the ping's `a`: both ends must agree on the reliability (a
 /// reliable reader never matches a best-effort writer), and a listening ping pairs with a
 /// listening pong.
-fn pong_flags(a: &PingArgs) -> Vec<&'static str> {
+fn pong_flags(a: &PingArgs) -> Vec<String> {
     let mut f = Vec::new();
     if a.best_effort {
-        f.push("--best-effort");
+        f.push("--best-effort".into());
     }
     if a.listener {
-        f.push("--listener");
+        f.push("--listener".into());
+    }
+    if a.event_loop_spin_us > 0 {
+        f.push(format!("--event-loop-spin-us={}", a.event_loop_spin_us));
     }
     f
 }
@@ -639,7 +657,7 @@ fn ping_flags(a: &PingArgs) -> Vec<String> {
         format!("--warmup={}", a.warmup),
         format!("--spin-us={}", a.spin_us),
     ];
-    f.extend(pong_flags(a).into_iter().map(String::from));
+    f.extend(pong_flags(a));
     f
 }
 
@@ -797,14 +815,42 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                 "hoppy_ros-one-cpu-polling",
                 &ours_polling,
             );
-            polling_ratio = Some(format!(
+            // Listeners with polling event loops: the sample is read and answered on the
+            // event loop's thread, which does not block between pings (RustDDS patch 12).
+            let event_loops_polling = PingArgs {
+                listener: true,
+                event_loop_spin_us: POLLING_SPIN_US,
+                ..a.clone()
+            };
+            let ours_ev_polling =
+                pair_on_cpu(&me, &event_loops_polling, ("pong", "ping"), cpu, false)?;
+            row(
+                &mut rows,
+                format!(
+                    "hoppy_ros <-> hoppy_ros, both on CPU {cpu}, listeners, event loops polling \
+                     {POLLING_SPIN_US} us"
+                ),
+                "hoppy_ros-one-cpu-listeners-polling",
+                &ours_ev_polling,
+            );
+            polling_ratio = Some(
+                format!(
                 "RATIO one CPU, both polling: hoppy_ros p50 {:.2}x the polling raw UDP, {:.2}x the \
                  blocking one on that CPU, {:.2}x the free raw UDP; p99 {:.0} us",
                 ours_polling.p50 / udp_polling.p50,
                 ours_polling.p50 / udp.p50,
                 ours_polling.p50 / free_udp_p50,
                 ours_polling.p99
-            ));
+            ) + &format!(
+                "\nRATIO one CPU, listeners with polling event loops: hoppy_ros p50 {:.2}x the \
+                 polling raw UDP, {:.2}x the blocking one on that CPU, {:.2}x the free raw UDP; \
+                 p99 {:.0} us",
+                ours_ev_polling.p50 / udp_polling.p50,
+                ours_ev_polling.p50 / udp.p50,
+                ours_ev_polling.p50 / free_udp_p50,
+                ours_ev_polling.p99
+            ),
+            );
             Some((udp, ours, batch, listening))
         }
         None => {
@@ -907,7 +953,14 @@ fn main() -> anyhow::Result<()> {
             best_effort,
             spin_us,
             listener,
-        } => dds_pong(duration, best_effort, spin_us, listener),
+            event_loop_spin_us,
+        } => dds_pong(
+            duration,
+            best_effort,
+            spin_us,
+            listener,
+            Duration::from_micros(event_loop_spin_us),
+        ),
         Cmd::UdpPing(a) => {
             println!("{}", udp_ping(&a)?.line("udp"));
             Ok(())

@@ -190,7 +190,7 @@ impl NodeBuilder {
             .participant_builder()
             .build()
             .map_err(|e| dds_err("domain participant", e))?;
-        let context = ros2_client::Context::from_domain_participant(participant)
+        let context = ros2_client::Context::from_domain_participant(participant.clone())
             .map_err(|e| dds_err("context", e))?;
         let node_name =
             NodeName::new(names.namespace(), names.base()).map_err(|e| dds_err("node name", e))?;
@@ -268,6 +268,7 @@ impl NodeBuilder {
             args: self.args,
             ros_node,
             context,
+            participant,
             params,
             clock,
             shutdown,
@@ -514,6 +515,7 @@ pub struct Node {
     ros_node: ros2_client::Node,
     #[allow(dead_code)] // keeps the participant alive
     context: ros2_client::Context,
+    participant: rustdds::DomainParticipant,
     params: Arc<ParamStore>,
     clock: Clock,
     shutdown: Shutdown,
@@ -569,6 +571,15 @@ impl Node {
     /// The shutdown flag (SIGINT/SIGTERM set it unless disabled in the builder).
     pub fn shutdown(&self) -> Shutdown {
         self.shutdown.clone()
+    }
+
+    /// After each event, the node's DDS event loop polls its sockets for `spin` before it
+    /// blocks again (RustDDS patch 12), yielding between looks: a sample that arrives
+    /// meanwhile is read at once instead of waking a blocked thread. Zero (the default)
+    /// blocks at once. Costs CPU time while the loop's traffic keeps coming; meant for a
+    /// node answering a steady stream in a [`Subscription::into_listener`] listener.
+    pub fn set_event_loop_spin(&self, spin: Duration) {
+        self.participant.set_event_loop_spin(spin);
     }
 
     /// Whether shutdown was requested.

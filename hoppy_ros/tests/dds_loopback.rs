@@ -463,3 +463,93 @@ fn samples_of_a_writer_that_has_gone_can_still_be_taken() {
     drain(&kept, &mut got);
     assert_eq!(got, [1, 2, 3, 4, 5]);
 }
+
+/// CPU time (ns) thread `tid` of this process has run (`/proc/self/task/TID/schedstat`).
+fn thread_cpu_ns(tid: i64) -> u64 {
+    let s = std::fs::read_to_string(format!("/proc/self/task/{tid}/schedstat")).unwrap();
+    s.split_whitespace().next().unwrap().parse().unwrap()
+}
+
+/// CPU time thread `tid` uses in the next `window`.
+fn cpu_in(tid: i64, window: Duration) -> Duration {
+    let before = thread_cpu_ns(tid);
+    std::thread::sleep(window);
+    Duration::from_nanos(thread_cpu_ns(tid) - before)
+}
+
+/// `Node::set_event_loop_spin` (RustDDS patch 12): while samples come, the node's event loop
+/// polls (it keeps running, yielding) instead of blocking between them, and the samples
+/// keep coming in order; once they stop it blocks again after the spin. Without it the loop
+/// is idle between samples.
+#[test]
+fn an_event_loop_told_to_spin_polls_while_samples_come_then_blocks() {
+    use std::sync::{Arc, Mutex};
+
+    let mut a = node("spin_asker", &[], 16, DiscoveryRange::Localhost);
+    let ask = a
+        .publisher::<JointState>("/ask", qos::SENSOR_STREAM)
+        .unwrap();
+    let answers = a
+        .subscription::<JointState>("/answer", qos::SENSOR_STREAM)
+        .unwrap();
+    let mut b = node("spin_answerer", &[], 16, DiscoveryRange::Localhost);
+    let asked = b
+        .subscription::<JointState>("/ask", qos::SENSOR_STREAM)
+        .unwrap();
+    let answer = b
+        .publisher::<JointState>("/answer", qos::SENSOR_STREAM)
+        .unwrap();
+    connect(&ask, &asked);
+    connect(&answer, &answers);
+    // The listener runs on b's event loop thread: it tells which thread that is.
+    let tid = Arc::new(Mutex::new(None));
+    let _listener = asked.into_listener({
+        let tid = tid.clone();
+        move |m: JointState, _| {
+            // SAFETY: gettid has no preconditions.
+            *tid.lock().unwrap() = Some(unsafe { libc::syscall(libc::SYS_gettid) });
+            answer.publish(m).unwrap();
+        }
+    });
+    let mut got = Vec::new();
+    ask.publish(js(1)).unwrap();
+    drain_until(&answers, &mut got, |g| g == [1]);
+    let tid = tid.lock().unwrap().expect("the listener ran");
+    // Samples every 2 ms for 300 ms, the event loop's CPU time meanwhile.
+    let stream = |from: u32, got: &mut Vec<u32>| {
+        let before = thread_cpu_ns(tid);
+        for seq in from..from + 150 {
+            ask.publish(js(seq)).unwrap();
+            std::thread::sleep(Duration::from_millis(2));
+            drain(&answers, got);
+        }
+        Duration::from_nanos(thread_cpu_ns(tid) - before)
+    };
+    let blocking = stream(2, &mut got);
+
+    let spin = Duration::from_millis(100);
+    b.set_event_loop_spin(spin);
+    let spinning = stream(152, &mut got);
+    drain_until(&answers, &mut got, |g| g.last() == Some(&301));
+    assert_eq!(got, (1..=301).collect::<Vec<_>>(), "answers");
+    // The samples stopped: blocked again after the spin. A periodic HEARTBEAT of a's writer
+    // (one a second) may start one more spin in the window.
+    std::thread::sleep(spin * 3);
+    let after = cpu_in(tid, Duration::from_millis(500));
+    eprintln!(
+        "event loop CPU: {blocking:?} blocking and {spinning:?} spinning in 300 ms of \
+         samples; {after:?} in 500 ms after"
+    );
+    assert!(
+        blocking < Duration::from_millis(40),
+        "blocking between the samples: {blocking:?} of CPU in 300 ms"
+    );
+    assert!(
+        spinning > Duration::from_millis(90),
+        "spinning between the samples: only {spinning:?} of CPU in 300 ms"
+    );
+    assert!(
+        after < spin + spin / 2,
+        "after the samples stopped: {after:?} of CPU in 500 ms"
+    );
+}
