@@ -233,6 +233,48 @@ fn connect(
     drain(sub, &mut Vec::new());
 }
 
+/// Two nodes, `asker` publishing `/ask` and reading `/answer`, `answerer` the other way,
+/// matched both ways before a stream starts.
+struct AskAndAnswer {
+    asker: hoppy_ros::Node,
+    answerer: hoppy_ros::Node,
+    ask: hoppy_ros::Publisher<JointState>,
+    answers: hoppy_ros::Subscription<JointState>,
+    asked: hoppy_ros::Subscription<JointState>,
+    answer: hoppy_ros::Publisher<JointState>,
+}
+
+impl AskAndAnswer {
+    fn connected(prefix: &str, domain: u16) -> Self {
+        let mut asker = node(
+            &format!("{prefix}asker"),
+            &[],
+            domain,
+            DiscoveryRange::Localhost,
+        );
+        let ask = asker.publisher("/ask", qos::SENSOR_STREAM).unwrap();
+        let answers = asker.subscription("/answer", qos::SENSOR_STREAM).unwrap();
+        let mut answerer = node(
+            &format!("{prefix}answerer"),
+            &[],
+            domain,
+            DiscoveryRange::Localhost,
+        );
+        let asked = answerer.subscription("/ask", qos::SENSOR_STREAM).unwrap();
+        let answer = answerer.publisher("/answer", qos::SENSOR_STREAM).unwrap();
+        connect(&ask, &asked);
+        connect(&answer, &answers);
+        Self {
+            asker,
+            answerer,
+            ask,
+            answers,
+            asked,
+            answer,
+        }
+    }
+}
+
 /// A writer sends fresh samples from the publishing thread when every matched reader has
 /// one unicast route (our RustDDS patch, `third_party/README.md`), and through the event
 /// loop otherwise. While readers join and leave mid-stream, every reader must still get
@@ -306,23 +348,15 @@ fn a_listener_answers_every_sample_in_order_from_the_event_loop_thread() {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::sync::{Arc, Mutex};
 
-    let mut a = node("asker", &[], 18, DiscoveryRange::Localhost);
-    let ask = a
-        .publisher::<JointState>("/ask", qos::SENSOR_STREAM)
-        .unwrap();
-    let answers = a
-        .subscription::<JointState>("/answer", qos::SENSOR_STREAM)
-        .unwrap();
-    let mut b = node("answerer", &[], 18, DiscoveryRange::Localhost);
-    let asked = b
-        .subscription::<JointState>("/ask", qos::SENSOR_STREAM)
-        .unwrap();
-    let answer = b
-        .publisher::<JointState>("/answer", qos::SENSOR_STREAM)
-        .unwrap();
-    connect(&ask, &asked);
-    // Matched the other way too before the stream starts.
-    connect(&answer, &answers);
+    // Every field bound: the nodes live to the end of the test.
+    let AskAndAnswer {
+        asker: _asker,
+        answerer: _answerer,
+        ask,
+        answers,
+        asked,
+        answer,
+    } = AskAndAnswer::connected("", 18);
 
     // Waiting in the reader's cache before the listener exists.
     for seq in 1..=5 {
@@ -485,22 +519,14 @@ fn cpu_in(tid: i64, window: Duration) -> Duration {
 fn an_event_loop_told_to_spin_polls_while_samples_come_then_blocks() {
     use std::sync::{Arc, Mutex};
 
-    let mut a = node("spin_asker", &[], 16, DiscoveryRange::Localhost);
-    let ask = a
-        .publisher::<JointState>("/ask", qos::SENSOR_STREAM)
-        .unwrap();
-    let answers = a
-        .subscription::<JointState>("/answer", qos::SENSOR_STREAM)
-        .unwrap();
-    let mut b = node("spin_answerer", &[], 16, DiscoveryRange::Localhost);
-    let asked = b
-        .subscription::<JointState>("/ask", qos::SENSOR_STREAM)
-        .unwrap();
-    let answer = b
-        .publisher::<JointState>("/answer", qos::SENSOR_STREAM)
-        .unwrap();
-    connect(&ask, &asked);
-    connect(&answer, &answers);
+    let AskAndAnswer {
+        asker: _asker,
+        answerer,
+        ask,
+        answers,
+        asked,
+        answer,
+    } = AskAndAnswer::connected("spin_", 16);
     // The listener runs on b's event loop thread: it tells which thread that is.
     let tid = Arc::new(Mutex::new(None));
     let _listener = asked.into_listener({
@@ -528,7 +554,7 @@ fn an_event_loop_told_to_spin_polls_while_samples_come_then_blocks() {
     let blocking = stream(2, &mut got);
 
     let spin = Duration::from_millis(100);
-    b.set_event_loop_spin(spin);
+    answerer.set_event_loop_spin(spin);
     let spinning = stream(152, &mut got);
     drain_until(&answers, &mut got, |g| g.last() == Some(&301));
     assert_eq!(got, (1..=301).collect::<Vec<_>>(), "answers");

@@ -791,7 +791,7 @@ fn step_loop(
                     );
                     schedule.shift(held);
                 }
-                let end = schedule.end_of_step(k, Instant::now());
+                let mut end = schedule.end_of_step(k, Instant::now());
                 loop {
                     if answered {
                         // This step's command is here: wait for the tick (later arrivals are
@@ -799,14 +799,20 @@ fn step_loop(
                         tick_wait.wait_until(end.tick);
                         break;
                     }
-                    let left = end
-                        .command_deadline
-                        .saturating_duration_since(Instant::now());
+                    let now = Instant::now();
+                    let left = end.command_deadline.saturating_duration_since(now);
                     if left.is_zero() {
+                        if end.extend_after_stall(now) {
+                            tracing::debug!(
+                                t_ns,
+                                "the simulator was stopped past its command deadline"
+                            );
+                            continue;
+                        }
                         break;
                     }
                     let Some(mv) = io.commands.wait(left)? else {
-                        break;
+                        continue; // the deadline passed: seen in time or not, above
                     };
                     io.tap_command(t_ns, &mv);
                     let cmd_ns = mv.header.stamp.to_nanos();

@@ -29,6 +29,25 @@ pub struct StepTimes {
     /// schedule up to the lag bound later. A controller slower than one period still misses;
     /// a simulator that was descheduled does not make its controller miss.
     pub command_deadline: Instant,
+    period: Duration,
+    extended: bool,
+}
+
+impl StepTimes {
+    /// The command deadline has passed at `now` without the command. If the simulator sees
+    /// that more than a period late, it was not running when the deadline came (the process
+    /// or the whole VM was stopped), and neither, most likely, was its controller: the
+    /// deadline moves to a period after `now`, once per step. True if it moved. A simulator
+    /// that was running sees its deadlines within microseconds, so a slow controller still
+    /// misses.
+    pub fn extend_after_stall(&mut self, now: Instant) -> bool {
+        if self.extended || now.saturating_duration_since(self.command_deadline) <= self.period {
+            return false;
+        }
+        self.extended = true;
+        self.command_deadline = now + self.period;
+        true
+    }
 }
 
 /// The schedule, and the wall time it gave up.
@@ -74,9 +93,12 @@ impl Schedule {
             );
         }
         let tick = self.start + Duration::from_nanos((k + 1) * self.period_ns);
+        let period = Duration::from_nanos(self.period_ns);
         StepTimes {
             tick,
-            command_deadline: tick.max(now + Duration::from_nanos(self.period_ns)),
+            command_deadline: tick.max(now + period),
+            period,
+            extended: false,
         }
     }
 
@@ -149,6 +171,25 @@ mod tests {
         assert_eq!(end.command_deadline, now + Duration::from_micros(2500));
         assert_eq!(s.slips(), 1);
         assert_eq!(s.slipped(), Duration::from_millis(200));
+    }
+
+    #[test]
+    fn a_deadline_seen_late_moves_once_and_one_seen_in_time_does_not() {
+        let t0 = Instant::now();
+        let mut s = Schedule::new(t0, MS, MAX_LAG);
+        let published = t0 + Duration::from_micros(20);
+        let mut end = s.end_of_step(0, published);
+        let deadline = end.command_deadline;
+        // Seen 50 us after it passed: the simulator was running, the controller was late.
+        assert!(!end.extend_after_stall(deadline + Duration::from_micros(50)));
+        assert_eq!(end.command_deadline, deadline);
+        // Seen 5 ms after it passed: the simulator was stopped too.
+        let woke = deadline + Duration::from_millis(5);
+        assert!(end.extend_after_stall(woke));
+        assert_eq!(end.command_deadline, woke + Duration::from_millis(1));
+        assert_eq!(end.tick, t0 + Duration::from_millis(1), "the tick stays");
+        // Once per step.
+        assert!(!end.extend_after_stall(woke + Duration::from_millis(5)));
     }
 
     #[test]
