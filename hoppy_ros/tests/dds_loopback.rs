@@ -246,20 +246,18 @@ struct AskAndAnswer {
 
 impl AskAndAnswer {
     fn connected(prefix: &str, domain: u16) -> Self {
-        let mut asker = node(
-            &format!("{prefix}asker"),
-            &[],
-            domain,
-            DiscoveryRange::Localhost,
-        );
+        let local = |name: &str| {
+            node(
+                &format!("{prefix}{name}"),
+                &[],
+                domain,
+                DiscoveryRange::Localhost,
+            )
+        };
+        let mut asker = local("asker");
         let ask = asker.publisher("/ask", qos::SENSOR_STREAM).unwrap();
         let answers = asker.subscription("/answer", qos::SENSOR_STREAM).unwrap();
-        let mut answerer = node(
-            &format!("{prefix}answerer"),
-            &[],
-            domain,
-            DiscoveryRange::Localhost,
-        );
+        let mut answerer = local("answerer");
         let asked = answerer.subscription("/ask", qos::SENSOR_STREAM).unwrap();
         let answer = answerer.publisher("/answer", qos::SENSOR_STREAM).unwrap();
         connect(&ask, &asked);
