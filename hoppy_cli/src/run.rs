@@ -99,9 +99,9 @@ pub const LOCKSTEP_SPIN_WAIT: f64 = 0.0003;
 /// How long the nodes poll by default in realtime when pinned to one CPU: two 1 kHz periods,
 /// so neither ever sleeps. A thread that sleeps to each tick lets the vCPU halt, and this VM
 /// then wakes it over 1 ms late 1.5-2.8 times a second; on a CPU kept busy by the two polling
-/// nodes (each yielding to the other and to the DDS threads) 60 s runs had 0-4 late
-/// commands in five of eight, 53-86 in runs with pauses of the VM, against 468 sleeping
-/// (LOOP.md). Polling backs off while another process contends for the CPU.
+/// nodes (each yielding to the other and to the DDS threads) 60 s runs had no late command in
+/// 14 of 18, 1-3 in the others, against 3-4 sleeping (LOOP.md, session 22). Polling backs off
+/// while another process contends for the CPU.
 pub const REALTIME_SPIN_WAIT: f64 = 0.002;
 
 /// The nodes' `spin_wait`: the user's, checked against the nodes' range, or the default for

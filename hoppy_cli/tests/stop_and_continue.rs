@@ -17,7 +17,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
 
-use hoppy_test_support::{log_field, netns_command, stat_fields, wait_for_descendant, KillOnDrop};
+use hoppy_test_support::{log_field, netns_command, stat_state, wait_for_descendant, KillOnDrop};
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 
@@ -41,7 +41,7 @@ fn wait_until_stopped(pid: u32) {
         };
         tasks.flatten().all(|t| {
             std::fs::read_to_string(t.path().join("stat"))
-                .is_ok_and(|st| stat_fields(&st).and_then(|mut f| f.next()) == Some("T"))
+                .is_ok_and(|st| stat_state(&st) == Some("T"))
         })
     };
     while !stopped() {

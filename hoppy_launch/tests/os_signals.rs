@@ -11,7 +11,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use common::*;
-use hoppy_test_support::stat_fields;
+use hoppy_test_support::stat_state;
 use nix::sys::signal::{kill, Signal};
 use nix::unistd::Pid;
 
@@ -175,7 +175,7 @@ fn children_do_not_outlive_a_killed_launcher() {
         // no longer our fake node.
         while kill(Pid::from_raw(pid), None).is_ok()
             && std::fs::read_to_string(format!("/proc/{pid}/stat"))
-                .is_ok_and(|s| stat_fields(&s).and_then(|mut f| f.next()) != Some("Z"))
+                .is_ok_and(|s| stat_state(&s) != Some("Z"))
         {
             assert!(
                 t0.elapsed() < Duration::from_secs(5),

@@ -761,7 +761,7 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
     // Both processes on one CPU (each hand-off a context switch, never the wake-up of a
     // halted CPU; what `hoppy run` does for its nodes), raw UDP placed the same way.
     let free_udp_p50 = udp.p50;
-    let mut polling_ratio = None;
+    let mut polling_ratios = Vec::new();
     let one_cpu = hoppy_ros::scheduling::idlest_cpu(Duration::from_millis(50), 0);
     let pinned = match one_cpu {
         Some(cpu) => {
@@ -833,24 +833,21 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                 "hoppy_ros-one-cpu-listeners-polling",
                 &ours_ev_polling,
             );
-            polling_ratio = Some(
+            // Like for like: each polling pair against the raw UDP pair that polls too.
+            let ratio = |what: &str, s: &Stats| {
                 format!(
-                "RATIO one CPU, both polling: hoppy_ros p50 {:.2}x the polling raw UDP, {:.2}x the \
-                 blocking one on that CPU, {:.2}x the free raw UDP; p99 {:.0} us",
-                ours_polling.p50 / udp_polling.p50,
-                ours_polling.p50 / udp.p50,
-                ours_polling.p50 / free_udp_p50,
-                ours_polling.p99
-            ) + &format!(
-                "\nRATIO one CPU, listeners with polling event loops: hoppy_ros p50 {:.2}x the \
-                 polling raw UDP, {:.2}x the blocking one on that CPU, {:.2}x the free raw UDP; \
-                 p99 {:.0} us",
-                ours_ev_polling.p50 / udp_polling.p50,
-                ours_ev_polling.p50 / udp.p50,
-                ours_ev_polling.p50 / free_udp_p50,
-                ours_ev_polling.p99
-            ),
-            );
+                    "RATIO one CPU, {what}: hoppy_ros p50 {:.2}x the polling raw UDP, {:.2}x \
+                     the blocking one on that CPU, {:.2}x the free raw UDP; p99 {:.0} us",
+                    s.p50 / udp_polling.p50,
+                    s.p50 / udp.p50,
+                    s.p50 / free_udp_p50,
+                    s.p99
+                )
+            };
+            polling_ratios = vec![
+                ratio("both polling", &ours_polling),
+                ratio("listeners with polling event loops", &ours_ev_polling),
+            ];
             Some((udp, ours, batch, listening))
         }
         None => {
@@ -928,7 +925,7 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
             listening1.p99
         );
     }
-    if let Some(line) = polling_ratio {
+    for line in polling_ratios {
         println!("{line}");
     }
     Ok(())

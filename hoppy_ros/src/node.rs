@@ -573,9 +573,9 @@ impl Node {
         self.shutdown.clone()
     }
 
-    /// After each event, the node's DDS event loop polls its sockets for `spin` before it
-    /// blocks again (RustDDS patch 12), yielding between looks: a sample that arrives
-    /// meanwhile is read at once instead of waking a blocked thread. Zero (the default)
+    /// After each datagram of user traffic, the node's DDS event loop polls its sockets for
+    /// `spin` before it blocks again (RustDDS patch 12), yielding between looks: a sample
+    /// that arrives meanwhile is read at once instead of waking a blocked thread. Zero (the default)
     /// blocks at once. Costs CPU time while the loop's traffic keeps coming; meant for a
     /// node answering a steady stream in a [`Subscription::into_listener`] listener.
     pub fn set_event_loop_spin(&self, spin: Duration) {

@@ -54,6 +54,11 @@ pub fn stat_fields(stat: &str) -> Option<std::str::SplitWhitespace<'_>> {
     Some(stat[stat.rfind(')')? + 1..].split_whitespace())
 }
 
+/// The state letter of a `/proc/<pid>[/task/<tid>]/stat` text (`R`, `S`, `T`, `Z`, ...).
+pub fn stat_state(stat: &str) -> Option<&str> {
+    stat_fields(stat)?.next()
+}
+
 /// The parent of process `pid`, from `/proc/<pid>/stat`.
 fn parent_of(pid: u32) -> Option<u32> {
     let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
@@ -139,6 +144,7 @@ mod tests {
         let stat = "4242 (a ) b (c)) T 17 4242 0";
         let fields: Vec<&str> = stat_fields(stat).unwrap().collect();
         assert_eq!(fields, ["T", "17", "4242", "0"]);
+        assert_eq!(stat_state(stat), Some("T"));
         assert!(stat_fields("no command name").is_none());
     }
 }
