@@ -352,10 +352,15 @@ class ParamClient:
             self.endpoints[service] = (rq_cls, w, r)
 
     def wait_matched(self, timeout=15.0):
-        """Waits until every request writer sees the node's request reader."""
+        """Waits until every request writer sees the node's request reader and every reply
+        reader the node's reply writer (as rclpy's `service_is_ready`): a reply sent before
+        the node has matched our reply reader is lost, as the topics are volatile."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if all(w.get_matched_subscriptions() for _, w, _ in self.endpoints.values()):
+            if all(
+                w.get_matched_subscriptions() and r.get_matched_publications()
+                for _, w, r in self.endpoints.values()
+            ):
                 return True
             time.sleep(0.05)
         return False
@@ -371,6 +376,20 @@ class ParamClient:
                     return s
             time.sleep(0.005)
         raise TimeoutError(f"no reply from {service}")
+
+
+# Every NodeProcess started and not yet stopped: `stop_all` (conftest.py, after each test)
+# ends those a failed test left running, which would otherwise talk to the next tests.
+_RUNNING = []
+
+
+def stop_all():
+    """Stops every NodeProcess still running; returns how many there were."""
+    left = [n for n in _RUNNING if n.proc.poll() is None]
+    for n in left:
+        n.stop()
+    _RUNNING.clear()
+    return len(left)
 
 
 class NodeProcess:
@@ -390,6 +409,7 @@ class NodeProcess:
         self._cv = threading.Condition()
         self._thread = threading.Thread(target=self._pump, daemon=True)
         self._thread.start()
+        _RUNNING.append(self)
 
     def _pump(self):
         for line in self.proc.stdout:
