@@ -729,6 +729,8 @@ impl Node {
     fn start_spin(&mut self, mapping: ServiceMapping, sim: bool) -> Result<SpinThread> {
         use crate::spin::{ParamServers, Spin};
         let servers = ParamServers {
+            participant: rustdds::RTPSEntity::guid(&self.participant),
+            node: self.fully_qualified_name(),
             list: self.server::<rcl::ListParameters>(mapping, "list_parameters")?,
             get: self.server::<rcl::GetParameters>(mapping, "get_parameters")?,
             set: self.server::<rcl::SetParameters>(mapping, "set_parameters")?,

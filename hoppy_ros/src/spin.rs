@@ -4,7 +4,7 @@
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use hoppy_msgs::rcl_interfaces::{
     self as rcl, DescribeParametersResponse, GetParameterTypesResponse, GetParametersResponse,
@@ -26,6 +26,10 @@ pub(crate) type Srv<S> =
 
 /// The six `rcl_interfaces` parameter servers of a node.
 pub(crate) struct ParamServers {
+    /// Where the replies go: the node's participant (any GUID of it) and fully qualified
+    /// name (the reply topics are `rr<node>/<service>Reply`).
+    pub participant: rustdds::GUID,
+    pub node: String,
     pub list: Srv<rcl::ListParameters>,
     pub get: Srv<rcl::GetParameters>,
     pub set: Srv<rcl::SetParameters>,
@@ -97,14 +101,54 @@ fn io_err(what: &str, e: std::io::Error) -> RosError {
     }
 }
 
+/// How long a reply waits for the requesting client's reply reader to be matched: as long as
+/// rmw_fastrtps waits (its reply writer's reliability `max_blocking_time`, 100 ms by default).
+const REPLY_READER_WAIT: Duration = Duration::from_millis(100);
+
+/// Waits up to `max_wait` until the reply writer on `topic` has matched a reader of the
+/// client that sent request `client`, as rmw_cyclonedds and rmw_fastrtps do before they
+/// reply: the request can come before this node has discovered the client's reply reader
+/// (discovery of one endpoint lagging the other), and a reply written then is lost to that
+/// volatile reader. A client is known by its participant, the first 8 bytes of its GUID
+/// prefix: the Cyclone service mapping carries only those of the request writer's GUID.
+fn reply_reader_matched(
+    participant: rustdds::GUID,
+    topic: &str,
+    client: ros2_client::Gid,
+    max_wait: Duration,
+) -> bool {
+    let client = rustdds::GUID::from(client).to_bytes();
+    let end = Instant::now() + max_wait;
+    loop {
+        let readers = rustdds::matched_readers(participant, topic);
+        if readers.iter().any(|r| r.to_bytes()[..8] == client[..8]) {
+            return true;
+        }
+        if Instant::now() >= end {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 macro_rules! serve {
-    ($server:expr, $name:literal, |$req:ident| $body:expr) => {{
+    ($servers:expr, $server:ident, $name:literal, |$req:ident| $body:expr) => {{
+        let server = &$servers.$server;
         loop {
-            match $server.receive_request() {
+            match server.receive_request() {
                 Ok(Some((id, Wire($req)))) => {
                     tracing::debug!(service = $name, request = ?$req, "parameter request");
                     let response = $body;
-                    if let Err(e) = $server.send_response(id, Wire(response)) {
+                    let topic = format!("rr{}/{}Reply", $servers.node, $name);
+                    let client = id.writer_gid;
+                    if !reply_reader_matched($servers.participant, &topic, client, REPLY_READER_WAIT) {
+                        tracing::warn!(
+                            service = $name,
+                            ?client,
+                            "the client's reply reader is not matched: the reply may be lost"
+                        );
+                    }
+                    if let Err(e) = server.send_response(id, Wire(response)) {
                         tracing::warn!(service = $name, error = ?e, "cannot send response");
                     }
                 }
@@ -212,30 +256,30 @@ impl Spin {
     fn serve_all(&mut self) {
         let p = &self.params;
         let s = &self.servers;
-        serve!(s.list, "list_parameters", |req| ListParametersResponse {
+        serve!(s, list, "list_parameters", |req| ListParametersResponse {
             result: p.list(&req.prefixes, req.depth),
         });
-        serve!(s.get, "get_parameters", |req| GetParametersResponse {
+        serve!(s, get, "get_parameters", |req| GetParametersResponse {
             values: p
                 .get_many(&req.names)
                 .into_iter()
                 .map(|v| v.map(|v| v.to_wire()).unwrap_or_default())
                 .collect(),
         });
-        serve!(s.set, "set_parameters", |req| SetParametersResponse {
+        serve!(s, set, "set_parameters", |req| SetParametersResponse {
             results: set_each(p, &req.parameters),
         });
-        serve!(s.set_atomically, "set_parameters_atomically", |req| {
+        serve!(s, set_atomically, "set_parameters_atomically", |req| {
             SetParametersAtomicallyResponse {
                 result: set_all(p, &req.parameters),
             }
         });
-        serve!(s.describe, "describe_parameters", |req| {
+        serve!(s, describe, "describe_parameters", |req| {
             DescribeParametersResponse {
                 descriptors: p.describe(&req.names),
             }
         });
-        serve!(s.types, "get_parameter_types", |req| {
+        serve!(s, types, "get_parameter_types", |req| {
             GetParameterTypesResponse {
                 types: p.types(&req.names),
             }

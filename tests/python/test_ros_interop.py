@@ -5,6 +5,7 @@ the loopback unicast configuration of `ros_peers` (set before any participant ex
 """
 
 import math
+import random
 import signal
 import time
 
@@ -198,6 +199,35 @@ def test_parameters_list_get_set_describe(talker, dp):
             assert ev.node == "/interop_talker"
         time.sleep(0.02)
     assert ("gain", 2.5) in changes
+
+
+def test_a_reply_waits_for_the_clients_reply_reader(talker):
+    """A request can come before the node has discovered the client's reply reader (one
+    endpoint's discovery lagging the other's), and a reply written then is lost to that
+    volatile reader. The node waits for the reader (up to 100 ms), as rmw_cyclonedds and
+    rmw_fastrtps do. The extreme case here: the client creates its reply reader only 20 ms
+    after its request. Replying at once (as before), this client got no reply at all.
+    A fresh participant: a reply reader left by another test's client must not count."""
+    dp = rp.participant(0)
+    rq_cls, rs_cls = rp.SERVICE_TYPES["get_parameters"]
+    w = rp.writer(dp, "rq/interop_talker/get_parametersRequest", rq_cls, RELIABLE)
+    deadline = time.monotonic() + 15
+    while not w.get_matched_subscriptions():
+        assert time.monotonic() < deadline, "request reader discovered"
+        time.sleep(0.01)
+    client = random.getrandbits(63)
+    w.write(rq_cls(client_guid=client, sequence_number=1, names=["gain"]))
+    time.sleep(0.02)
+    r = rp.reader(dp, "rr/interop_talker/get_parametersReply", rs_cls, RELIABLE)
+    reply = None
+    deadline = time.monotonic() + 5
+    while reply is None and time.monotonic() < deadline:
+        reply = next((s for s in rp.take_valid(r) if s.client_guid == client), None)
+        time.sleep(0.005)
+    assert reply is not None, f"no reply; node output: {talker.lines}"
+    assert [_value(v) for v in reply.values] == [1.5]
+    # Found by the node (not sent after its wait ran out, when it warns).
+    assert not [l for l in talker.lines if "reply reader is not matched" in l], talker.lines
 
 
 def test_rosout_carries_log_records(talker_bin, dp):
