@@ -29,6 +29,10 @@ use nalgebra::{Rotation3, UnitQuaternion};
 use crate::controls::SimControls;
 use crate::schedule::{Schedule, MAX_LAG};
 
+/// Lost CPU time below this is not credited to a command deadline: the accounting's own
+/// noise (interrupts, the reading itself) stays far below it.
+const LOST_CPU_MIN: Duration = Duration::from_micros(50);
+
 const NODE_NAME: &str = "hoppy_sim";
 /// Lockstep: how long a sample waits for its command before it is sent again. Before the
 /// first command the controller may not have matched the first sends (volatile writers do not
@@ -108,6 +112,10 @@ struct Counters {
     /// Lockstep: samples sent again because their command had not come within
     /// [`LOCKSTEP_RESEND`] (after the first command: slow replies or lost datagrams).
     resends: u64,
+    /// Realtime: steps whose command deadline moved because the simulator could not run
+    /// for part of its wait (its CPU taken by the hypervisor, the process stopped): the
+    /// controller on that CPU could not either. `schedule::StepTimes`.
+    cpu_lost: u64,
 }
 
 /// How many published samples are remembered to match their command.
@@ -306,6 +314,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         overruns = c.overruns,
         timeouts = c.timeouts,
         resends = c.resends,
+        cpu_lost = c.cpu_lost,
         slips = schedule.slips(),
         rejected = c.rejected,
         "simulation stopped ({})",
@@ -698,6 +707,8 @@ fn step_loop(
     let mut check = MotorVoltageCheck::new(&ACTUATED, vmax * 1.0001);
     let mut got_first_command = false;
     let tick_wait = hoppy_ros::DeadlineWait::new(cfg.spin_wait);
+    // This thread's own accounting: it waits for the commands.
+    let lost_cpu = hoppy_ros::LostCpu::open().ok();
     let mut last_cmd: Option<(u64, [f64; 2])> = None;
     let mut last_diag = Instant::now();
     let mut last_liftoff: Option<PreviousLiftoff> = None;
@@ -792,6 +803,10 @@ fn step_loop(
                     schedule.shift(held);
                 }
                 let mut end = schedule.end_of_step(k, Instant::now());
+                // Polling for the command, the simulator accounts for its whole wait but what
+                // its CPU was taken away for (hoppy_ros::lost_cpu): credited to the deadline.
+                let wait_start = lost_cpu.as_ref().and_then(|c| c.mark());
+                let mut credited = false;
                 loop {
                     if answered {
                         // This step's command is here: wait for the tick (later arrivals are
@@ -803,11 +818,22 @@ fn step_loop(
                     let left = end.command_deadline.saturating_duration_since(now);
                     if left.is_zero() {
                         if end.extend_after_stall(now) {
+                            credited = true;
                             tracing::debug!(
                                 t_ns,
                                 "the simulator was stopped past its command deadline"
                             );
                             continue;
+                        }
+                        let lost = lost_cpu
+                            .as_ref()
+                            .zip(wait_start.as_ref())
+                            .and_then(|(c, m)| c.lost_since(m));
+                        if let Some(lost) = lost.filter(|l| *l >= LOST_CPU_MIN) {
+                            if end.extend_for_lost_cpu(lost, now) {
+                                credited = true;
+                                continue;
+                            }
                         }
                         break;
                     }
@@ -844,6 +870,9 @@ fn step_loop(
                 }
                 if got_first_command && !answered {
                     stats.counters.missed += 1;
+                }
+                if credited {
+                    stats.counters.cpu_lost += 1;
                 }
                 if Instant::now() > end.tick + Duration::from_nanos(cfg.period_ns) {
                     stats.counters.overruns += 1;
@@ -999,6 +1028,9 @@ fn publish_diagnostics(
                 kv("command_timeouts", c.timeouts.to_string()),
                 kv("resent_samples", c.resends.to_string()),
                 kv("overruns", c.overruns.to_string()),
+                // Realtime: steps given more wall time because the simulator's CPU was
+                // taken from it while it waited (steal time, a stop).
+                kv("cpu_lost_steps", c.cpu_lost.to_string()),
                 // Realtime: how often, and for how long in all, the loop was so far behind
                 // the wall clock that it dropped the backlog (the world paused).
                 kv("slips", schedule.slips().to_string()),

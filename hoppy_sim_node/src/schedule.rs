@@ -29,6 +29,8 @@ pub struct StepTimes {
     /// schedule up to the lag bound later. A controller slower than one period still misses;
     /// a simulator that was descheduled does not make its controller miss.
     pub command_deadline: Instant,
+    /// The deadline as first set, before any extension.
+    first_deadline: Instant,
     period: Duration,
     extended: bool,
 }
@@ -46,6 +48,20 @@ impl StepTimes {
         }
         self.extended = true;
         self.command_deadline = now + self.period;
+        true
+    }
+
+    /// The deadline has passed without the command, and the simulator, which polled for it
+    /// throughout, could not run for `lost` of that wait: its CPU was taken from it (steal
+    /// time on a VM, a stopped process; `hoppy_ros::LostCpu`), and from a controller on the
+    /// same CPU alike. The deadline moves that much past its first value, up to [`MAX_LAG`].
+    /// True if it is then still ahead of `now`.
+    pub fn extend_for_lost_cpu(&mut self, lost: Duration, now: Instant) -> bool {
+        let moved = self.first_deadline + lost.min(MAX_LAG);
+        if moved <= now || moved <= self.command_deadline {
+            return false;
+        }
+        self.command_deadline = moved;
         true
     }
 }
@@ -94,9 +110,11 @@ impl Schedule {
         }
         let tick = self.start + Duration::from_nanos((k + 1) * self.period_ns);
         let period = Duration::from_nanos(self.period_ns);
+        let command_deadline = tick.max(now + period);
         StepTimes {
             tick,
-            command_deadline: tick.max(now + period),
+            command_deadline,
+            first_deadline: command_deadline,
             period,
             extended: false,
         }
@@ -190,6 +208,33 @@ mod tests {
         assert_eq!(end.tick, t0 + Duration::from_millis(1), "the tick stays");
         // Once per step.
         assert!(!end.extend_after_stall(woke + Duration::from_millis(5)));
+    }
+
+    #[test]
+    fn cpu_lost_during_the_wait_moves_the_deadline_by_as_much_and_no_further() {
+        let t0 = Instant::now();
+        let mut s = Schedule::new(t0, MS, MAX_LAG);
+        let published = t0 + Duration::from_micros(20);
+        let mut end = s.end_of_step(0, published);
+        let deadline = end.command_deadline;
+        let us = Duration::from_micros;
+        // 60 us past the deadline, the simulator had lost 900 us of its wait: 840 us left.
+        assert!(end.extend_for_lost_cpu(us(900), deadline + us(60)));
+        assert_eq!(end.command_deadline, deadline + us(900));
+        // At that deadline, 950 us lost in all: moved from the first deadline, not stacked.
+        assert!(end.extend_for_lost_cpu(us(950), deadline + us(900)));
+        assert_eq!(end.command_deadline, deadline + us(950));
+        // Nothing more lost: the controller is late, the deadline stays.
+        assert!(!end.extend_for_lost_cpu(us(950), deadline + us(950)));
+        assert_eq!(end.command_deadline, deadline + us(950));
+        // Lost time that ends before now gives nothing (the step is missed).
+        let mut end = s.end_of_step(1, t0 + Duration::from_millis(1) + us(20));
+        let deadline = end.command_deadline;
+        assert!(!end.extend_for_lost_cpu(us(300), deadline + us(400)));
+        assert_eq!(end.command_deadline, deadline);
+        // Bounded by the lag bound, whatever was lost.
+        assert!(end.extend_for_lost_cpu(Duration::from_secs(1), deadline + us(400)));
+        assert_eq!(end.command_deadline, deadline + MAX_LAG);
     }
 
     #[test]
