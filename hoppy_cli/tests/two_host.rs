@@ -1,7 +1,13 @@
 //! Simulator and controller on two "hosts": two network namespaces joined by a veth pair, each
-//! its own process tree, discovery with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET` (multicast over
-//! the veth). In lockstep the hop table must be identical, digit for digit, to the in-process
-//! loop (and so to the one-host `hoppy run`), and the loop rate across the veth is printed.
+//! its own process tree. In lockstep the hop table must be identical, digit for digit, to the
+//! in-process loop (and so to the one-host `hoppy run`), and the loop rate across the veth is
+//! printed. Two ways to find each other:
+//!
+//! - `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`: multicast over the veth;
+//! - `ROS_STATIC_PEERS`, with multicast off on the link (as on networks that drop it): host A
+//!   `SUBNET` and host B `LOCALHOST`, each naming the other (Jazzy's table: such nodes
+//!   communicate). Without static peers on either side, the same link finds nothing (checked
+//!   first, on domain 1).
 //!
 //! Host A (the test's own network namespace) runs `hoppy run --external-controller` (the
 //! simulator and the monitor); host B (a child network namespace made with `unshare -n`) runs
@@ -23,13 +29,23 @@ const ADDR_B: &str = "10.231.7.2/24";
 /// and exits 0 when the namespace cannot make a veth pair.
 const SCRIPT: &str = r#"
 set -euo pipefail
-HOPPY=$1; BIN=$2; OUT=$3
+HOPPY=$1; BIN=$2; OUT=$3; MODE=$4
+ADDR_A='"$ADDR_A"'; ADDR_B='"$ADDR_B"'
 for c in ip unshare; do
   command -v $c >/dev/null || { echo "SKIP: no \`$c\` command"; exit 0; }
 done
 ip link set lo up
 if ! ip link add hoppy_a type veth peer name hoppy_b 2>"$OUT/veth.err"; then
   echo "SKIP: cannot create a veth pair here: $(cat "$OUT/veth.err")"; exit 0
+fi
+# How each host finds the other: multicast routes, or no multicast and static peers.
+if [ "$MODE" = multicast ]; then
+  LINK_B="ip route add 224.0.0.0/4 dev hoppy_b"; LINK_A="ip route add 224.0.0.0/4 dev hoppy_a"
+  ENV_B="ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET"; ENV_A="ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET"
+else
+  LINK_B="ip link set hoppy_b multicast off"; LINK_A="ip link set hoppy_a multicast off"
+  ENV_B="ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_STATIC_PEERS=${ADDR_A%/*}"
+  ENV_A="ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET ROS_STATIC_PEERS=${ADDR_B%/*}"
 fi
 # Host B: its own network namespace; it waits for its end of the link, then runs the controller.
 unshare -n bash -c '
@@ -38,9 +54,15 @@ unshare -n bash -c '
   ip link set lo up
   ip addr add '"$ADDR_B"' dev hoppy_b
   ip link set hoppy_b up
-  ip route add 224.0.0.0/4 dev hoppy_b
-  export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET
-  exec "$0" --ros-args -p speed:=1.0' "$BIN/hoppy_controller_node" >"$OUT/controller.log" 2>&1 &
+  '"$LINK_B"'
+  if [ '"$MODE"' = static ]; then
+    # The control: a controller on domain 1 that names no peer.
+    # (Killed at the end; `timeout` in case the script dies first.)
+    ROS_DOMAIN_ID=1 ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET timeout 15 "$0" --ros-args -p speed:=1.0 \
+      >"'"$OUT"'/control_controller.log" 2>&1 &
+    echo $! >"'"$OUT"'/control.pid"
+  fi
+  exec env '"$ENV_B"' "$0" --ros-args -p speed:=1.0' "$BIN/hoppy_controller_node" >"$OUT/controller.log" 2>&1 &
 REMOTE=$!
 trap 'kill -INT $REMOTE 2>/dev/null || true' EXIT
 # Wait until the child is in its own namespace, then hand it its end of the link.
@@ -51,12 +73,22 @@ done
 ip link set hoppy_b netns $REMOTE
 ip addr add '"$ADDR_A"' dev hoppy_a
 ip link set hoppy_a up
-ip route add 224.0.0.0/4 dev hoppy_a
+$LINK_A
 echo "host A: $(ip -brief addr show hoppy_a)" >"$OUT/hosts.txt"
-ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET "$HOPPY" run --external-controller --hops 6 --format csv \
+if [ "$MODE" = static ]; then
+  # The control: without static peers on either side nothing crosses this link (domain 1).
+  if env ROS_DOMAIN_ID=1 ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET "$HOPPY" run --external-controller \
+      --hops 2 --format csv --timeout 6 >"$OUT/control.csv" 2>"$OUT/control.err"; then
+    echo "CONTROL FOUND THE CONTROLLER"; exit 1
+  fi
+fi
+env $ENV_A "$HOPPY" run --external-controller --hops 6 --format csv \
   --timeout 120 --verbose >"$OUT/run.csv" 2>"$OUT/run.err"
 kill -INT $REMOTE
 wait $REMOTE || true
+[ -f "$OUT/control.pid" ] && kill "$(cat "$OUT/control.pid")" 2>/dev/null || true
+# Both ends go (the next test makes the pair again).
+ip link del hoppy_a 2>/dev/null || true
 trap - EXIT
 echo DONE
 "#;
@@ -79,6 +111,22 @@ fn bin_dir() -> PathBuf {
 
 #[test]
 fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
+    two_hosts("multicast");
+}
+
+/// The same without multicast on the link: the hosts find each other through
+/// `ROS_STATIC_PEERS` only (RustDDS patch 15), one of them with `LOCALHOST` discovery.
+#[test]
+fn two_hosts_without_multicast_find_each_other_through_static_peers() {
+    two_hosts("static");
+}
+
+/// One two-host lockstep run, the hosts finding each other by `mode` (`multicast` or
+/// `static`); panics unless the hop table is the in-process one.
+fn two_hosts(mode: &str) {
+    // One at a time: both make the same veth pair in the same namespace.
+    static ONE_LINK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one = ONE_LINK.lock().unwrap_or_else(|e| e.into_inner());
     let ctrl = bin_dir().join("hoppy_controller_node");
     assert!(
         ctrl.is_file() && bin_dir().join("hoppy_sim_node").is_file(),
@@ -99,6 +147,7 @@ fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
             hoppy_exe(),
             bin.to_str().expect("utf-8 path"),
             out.to_str().expect("utf-8 path"),
+            mode,
         ])
         .output()
         .expect("running bash");
@@ -110,11 +159,12 @@ fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
     }
     assert!(
         result.status.success() && stdout.contains("DONE"),
-        "two-host run failed ({}):\n{stdout}\n{}\n--- hoppy run:\n{}\n--- controller (host B):\n{}",
+        "two-host run ({mode}) failed ({}):\n{stdout}\n{}\n--- hoppy run:\n{}\n--- controller (host B):\n{}\n--- control run:\n{}",
         result.status,
         String::from_utf8_lossy(&result.stderr),
         read("run.err"),
-        read("controller.log")
+        read("controller.log"),
+        read("control.err")
     );
     let over_veth = read("run.csv");
     let in_process = in_process_hop_table(hoppy_exe(), 6, "csv");
@@ -148,7 +198,7 @@ fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
     let rate = log_field::<f64>(last, "loop_rate").unwrap_or(f64::NAN);
     assert_eq!(log_field::<f64>(last, "missed"), Some(0.0), "{last}");
     eprintln!(
-        "two_host: {}; lockstep across the veth: loop rate {rate:.2}x real time, round trip p50 {:.0} us, p99 {:.0} us",
+        "two_host ({mode}): {}; lockstep across the veth: loop rate {rate:.2}x real time, round trip p50 {:.0} us, p99 {:.0} us",
         read("hosts.txt").trim(),
         log_field::<f64>(last, "latency_p50_us").unwrap_or(f64::NAN),
         log_field::<f64>(last, "latency_p99_us").unwrap_or(f64::NAN),

@@ -6,7 +6,7 @@
 //! |---|---|---|
 //! | `ROS_DOMAIN_ID` | 0..=232 (default 0) | DDS domain (ports) |
 //! | `ROS_AUTOMATIC_DISCOVERY_RANGE` | `SUBNET` (default), `LOCALHOST`, `OFF`, `SYSTEM_DEFAULT` | `LOCALHOST`: the participant uses and advertises only 127.0.0.1 (`with_only_networks`); `OFF`: no interface and no localhost discovery, so the participant finds nobody; `SUBNET`/`SYSTEM_DEFAULT`: every interface |
-//! | `ROS_STATIC_PEERS` | `host;host;…` | validated and logged; RustDDS 0.15 has no API to add unicast discovery peers, so they are not contacted (see README) |
+//! | `ROS_STATIC_PEERS` | `host;host;…` | the participant also announces itself (SPDP) by unicast to each host's well-known SPDP ports (participant ids 0-11 of the domain; RustDDS patch 15), with `SUBNET` and `LOCALHOST`; not with `OFF` (as Jazzy). Names are resolved at start-up; IPv6 peers are skipped. Under `LOCALHOST` the participant then also uses and advertises the address through which it reaches each peer |
 //! | `ROS_LOCALHOST_ONLY` | `1` | deprecated alias for `LOCALHOST` when the range is unset |
 //!
 //! ```
@@ -20,7 +20,7 @@
 //! # Ok::<(), hoppy_ros::RosError>(())
 //! ```
 
-use std::net::{IpAddr, Ipv4Addr};
+use std::net::{IpAddr, Ipv4Addr, ToSocketAddrs, UdpSocket};
 
 use crate::{Result, RosError};
 
@@ -135,13 +135,53 @@ impl RosEnv {
         })
     }
 
-    /// The interface addresses the participant may use: `None` for all.
+    /// The interface addresses the participant may use: `None` for all. Under `LOCALHOST`
+    /// loopback, and the address through which each static peer is reached (else a peer on
+    /// another host could not answer: it would learn only 127.0.0.1).
     pub fn only_networks(&self) -> Option<Vec<IpAddr>> {
         match self.range {
             DiscoveryRange::Subnet => None,
-            DiscoveryRange::Localhost => Some(vec![IpAddr::V4(Ipv4Addr::LOCALHOST)]),
+            DiscoveryRange::Localhost => {
+                let mut nets = vec![IpAddr::V4(Ipv4Addr::LOCALHOST)];
+                for peer in self.static_peer_addrs() {
+                    if let Some(local) = local_address_towards(peer) {
+                        if !nets.contains(&local) {
+                            nets.push(local);
+                        }
+                    }
+                }
+                Some(nets)
+            }
             DiscoveryRange::Off => Some(Vec::new()),
         }
+    }
+
+    /// The static peers' IPv4 addresses, host names resolved now; none under `OFF` (Jazzy:
+    /// `OFF` discovers nobody, static peers included). A name without an IPv4 address, or
+    /// an IPv6 peer, is logged and skipped: the participant's sockets are IPv4.
+    pub fn static_peer_addrs(&self) -> Vec<IpAddr> {
+        if self.range == DiscoveryRange::Off {
+            return Vec::new();
+        }
+        let mut addrs = Vec::new();
+        for peer in &self.static_peers {
+            let found: Vec<IpAddr> = match (peer.as_str(), 0u16).to_socket_addrs() {
+                Ok(it) => it.map(|a| a.ip()).filter(IpAddr::is_ipv4).collect(),
+                Err(e) => {
+                    tracing::warn!(peer, error = %e, "ROS_STATIC_PEERS: cannot resolve, skipped");
+                    continue;
+                }
+            };
+            if found.is_empty() {
+                tracing::warn!(peer, "ROS_STATIC_PEERS: no IPv4 address, skipped");
+            }
+            for ip in found {
+                if !addrs.contains(&ip) {
+                    addrs.push(ip);
+                }
+            }
+        }
+        addrs
     }
 
     /// Whether RustDDS's same-host discovery (SPDP to the localhost ports) stays on.
@@ -152,12 +192,22 @@ impl RosEnv {
     /// A RustDDS participant builder configured for this environment.
     pub fn participant_builder(&self) -> rustdds::DomainParticipantBuilder {
         let mut b = rustdds::DomainParticipantBuilder::new(self.domain_id)
-            .same_host_loopback(self.same_host_discovery());
+            .same_host_loopback(self.same_host_discovery())
+            .static_peers(self.static_peer_addrs());
         if let Some(nets) = self.only_networks() {
             b = b.with_only_networks(nets);
         }
         b
     }
+}
+
+/// The local address a datagram to `peer` leaves from (the routing table's choice; a
+/// connected UDP socket sends nothing).
+fn local_address_towards(peer: IpAddr) -> Option<IpAddr> {
+    let socket = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)).ok()?;
+    socket.connect((peer, 7400)).ok()?;
+    let local = socket.local_addr().ok()?.ip();
+    (!local.is_loopback()).then_some(local)
 }
 
 #[cfg(test)]
@@ -226,5 +276,26 @@ mod tests {
         let e = env(&[("ROS_STATIC_PEERS", "192.168.0.1; host-b;;::1")]).unwrap();
         assert_eq!(e.static_peers, ["192.168.0.1", "host-b", "::1"]);
         assert!(env(&[("ROS_STATIC_PEERS", "bad peer!")]).is_err());
+    }
+
+    #[test]
+    fn static_peers_resolve_to_ipv4_and_not_under_off() {
+        let ip = |s: &str| s.parse::<IpAddr>().unwrap();
+        let e = env(&[("ROS_STATIC_PEERS", "10.0.0.7;localhost;::1;10.0.0.7")]).unwrap();
+        // IPv6 skipped, duplicates once, names resolved (localhost from /etc/hosts).
+        assert_eq!(e.static_peer_addrs(), [ip("10.0.0.7"), ip("127.0.0.1")]);
+        let off = env(&[
+            ("ROS_STATIC_PEERS", "10.0.0.7"),
+            ("ROS_AUTOMATIC_DISCOVERY_RANGE", "OFF"),
+        ])
+        .unwrap();
+        assert!(off.static_peer_addrs().is_empty());
+        // A peer on this host adds nothing to LOCALHOST's loopback.
+        let local = env(&[
+            ("ROS_STATIC_PEERS", "127.0.0.1"),
+            ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
+        ])
+        .unwrap();
+        assert_eq!(local.only_networks(), Some(vec![ip("127.0.0.1")]));
     }
 }

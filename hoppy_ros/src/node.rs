@@ -169,10 +169,16 @@ impl NodeBuilder {
             crate::logging::init(&self.args, names.base());
         }
         if !env.static_peers.is_empty() {
-            tracing::warn!(
-                peers = ?env.static_peers,
-                "ROS_STATIC_PEERS is not supported by RustDDS 0.15: these peers are not contacted"
-            );
+            match env.range {
+                crate::env::DiscoveryRange::Off => tracing::warn!(
+                    peers = ?env.static_peers,
+                    "ROS_STATIC_PEERS is ignored with ROS_AUTOMATIC_DISCOVERY_RANGE=OFF"
+                ),
+                _ => tracing::info!(
+                    peers = ?env.static_peers,
+                    "announcing this node to ROS_STATIC_PEERS by unicast discovery"
+                ),
+            }
         }
         let mapping = match std::env::var(SERVICE_MAPPING_ENV).ok().as_deref() {
             None | Some("") | Some("cyclone") => ServiceMapping::Cyclone,
