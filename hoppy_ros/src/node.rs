@@ -639,6 +639,7 @@ impl Node {
         qos: QosProfile,
     ) -> Result<Publisher<T>> {
         let name = self.topic_name(topic)?;
+        crate::wire::announce_type_hash::<T>();
         let dds_topic = self
             .ros_node
             .create_topic(&name, message_type_name::<T>(), &qos)
@@ -662,6 +663,7 @@ impl Node {
         qos: QosProfile,
     ) -> Result<Subscription<T>> {
         let name = self.topic_name(topic)?;
+        crate::wire::announce_type_hash::<T>();
         let dds_topic = self
             .ros_node
             .create_topic(&name, message_type_name::<T>(), &qos)
@@ -717,6 +719,7 @@ impl Node {
     {
         let fq = self.fully_qualified_name();
         let name = Name::new(&fq, service).map_err(|e| dds_err(service, e))?;
+        crate::wire::announce_service_hash::<S>();
         let type_name = ros2_client::ServiceTypeName::new(
             S::TYPE_NAME.split('/').next().unwrap_or_default(),
             S::TYPE_NAME.rsplit('/').next().unwrap_or_default(),
@@ -749,6 +752,7 @@ impl Node {
             self.publisher::<ParameterEvent>("/parameter_events", qos::PARAMETER_EVENTS)?;
         let clock_sub = if sim {
             let name = self.topic_name("/clock")?;
+            crate::wire::announce_type_hash::<ClockMsg>();
             let topic = self
                 .ros_node
                 .create_topic(&name, message_type_name::<ClockMsg>(), &qos::CLOCK)

@@ -230,6 +230,48 @@ def test_a_reply_waits_for_the_clients_reply_reader(talker):
     assert not [l for l in talker.lines if "reply reader is not matched" in l], talker.lines
 
 
+# RIHS01 hashes as ROS 2 Jazzy's rosidl computes them (the reference values of
+# msgs/tests/type_hashes.rs).
+JOINT_STATE_HASH = "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
+GET_PARAMETERS_HASH = "RIHS01_bf9803d5c74cf989a5de3e0c2e99444599a627c7ff75f97b8c05b01003675cbc"
+
+
+def _endpoints(dp, topic_cls, topics, timeout=10.0):
+    """Cyclone's own discovery data (DCPSPublication or DCPSSubscription) of `topics`."""
+    from cyclonedds.builtin import BuiltinDataReader
+
+    reader = BuiltinDataReader(dp, topic_cls)
+    found = {}
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline and not set(topics) <= set(found):
+        for s in reader.take(N=256):
+            if s.topic_name in topics:
+                found[s.topic_name] = s
+        time.sleep(0.05)
+    assert set(topics) <= set(found), f"discovered only {sorted(found)}"
+    return found
+
+
+def test_endpoints_announce_the_jazzy_type_hash(talker, dp):
+    """Jazzy's rmw puts `typehash=RIHS01_...;` into the USER_DATA of every reader and writer
+    (REP-2011); `ros2 topic info -v` shows it and rosbag2 records it. Ours do too (RustDDS
+    patch 16), the service's hash on its request and reply topics, as read by Cyclone."""
+    from cyclonedds.builtin import BuiltinTopicDcpsPublication, BuiltinTopicDcpsSubscription
+    from cyclonedds.qos import Policy
+
+    def user_data(sample):
+        return sample.qos[Policy.Userdata].data
+
+    reply = "rr/interop_talker/get_parametersReply"
+    pubs = _endpoints(dp, BuiltinTopicDcpsPublication, ["rt/joint_states", reply])
+    assert pubs["rt/joint_states"].type_name == "sensor_msgs::msg::dds_::JointState_"
+    assert user_data(pubs["rt/joint_states"]) == f"typehash={JOINT_STATE_HASH};".encode()
+    assert user_data(pubs[reply]) == f"typehash={GET_PARAMETERS_HASH};".encode()
+    request = "rq/interop_talker/get_parametersRequest"
+    subs = _endpoints(dp, BuiltinTopicDcpsSubscription, [request])
+    assert user_data(subs[request]) == f"typehash={GET_PARAMETERS_HASH};".encode()
+
+
 def test_rosout_carries_log_records(talker_bin, dp):
     r = rp.reader(dp, "rt/rosout", rp.Log, rp.qos(True, True, 1000))
     node = rp.NodeProcess(talker_bin, ["--duration", "1"])
