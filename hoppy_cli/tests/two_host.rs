@@ -5,9 +5,9 @@
 //!
 //! - `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`: multicast over the veth;
 //! - `ROS_STATIC_PEERS`, with multicast off on the link (as on networks that drop it): host A
-//!   `SUBNET` and host B `LOCALHOST`, each naming the other (Jazzy's table: such nodes
-//!   communicate). Without static peers on either side, the same link finds nothing (checked
-//!   first, on domain 1).
+//!   `SUBNET` naming host B, host B `LOCALHOST` naming nobody (Jazzy's table: such nodes
+//!   communicate; B answers the host that contacted it). Without the static peer, the same
+//!   link finds nothing (checked first, on domain 1).
 //!
 //! Host A (the test's own network namespace) runs `hoppy run --external-controller` (the
 //! simulator and the monitor); host B (a child network namespace made with `unshare -n`) runs
@@ -44,7 +44,7 @@ if [ "$MODE" = multicast ]; then
   ENV_B="ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET"; ENV_A="ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET"
 else
   LINK_B="ip link set hoppy_b multicast off"; LINK_A="ip link set hoppy_a multicast off"
-  ENV_B="ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST ROS_STATIC_PEERS=${ADDR_A%/*}"
+  ENV_B="ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST"
   ENV_A="ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET ROS_STATIC_PEERS=${ADDR_B%/*}"
 fi
 # Host B: its own network namespace; it waits for its end of the link, then runs the controller.
@@ -114,8 +114,8 @@ fn simulator_and_controller_on_two_hosts_hop_as_on_one() {
     two_hosts("multicast");
 }
 
-/// The same without multicast on the link: the hosts find each other through
-/// `ROS_STATIC_PEERS` only (RustDDS patch 15), one of them with `LOCALHOST` discovery.
+/// The same without multicast on the link: the hosts find each other through host A's
+/// `ROS_STATIC_PEERS` only (RustDDS patch 15), host B with `LOCALHOST` discovery.
 #[test]
 fn two_hosts_without_multicast_find_each_other_through_static_peers() {
     two_hosts("static");

@@ -5,8 +5,8 @@
 //! | variable | values | effect here |
 //! |---|---|---|
 //! | `ROS_DOMAIN_ID` | 0..=232 (default 0) | DDS domain (ports) |
-//! | `ROS_AUTOMATIC_DISCOVERY_RANGE` | `SUBNET` (default), `LOCALHOST`, `OFF`, `SYSTEM_DEFAULT` | `LOCALHOST`: the participant uses and advertises only 127.0.0.1 (`with_only_networks`); `OFF`: no interface and no localhost discovery, so the participant finds nobody; `SUBNET`/`SYSTEM_DEFAULT`: every interface |
-//! | `ROS_STATIC_PEERS` | `host;host;…` | the participant also announces itself (SPDP) by unicast to each host's well-known SPDP ports (participant ids 0-11 of the domain; RustDDS patch 15), with `SUBNET` and `LOCALHOST`; not with `OFF` (as Jazzy). Names are resolved at start-up; IPv6 peers are skipped. Under `LOCALHOST` the participant then also uses and advertises the address through which it reaches each peer |
+//! | `ROS_AUTOMATIC_DISCOVERY_RANGE` | `SUBNET` (default), `LOCALHOST`, `OFF`, `SYSTEM_DEFAULT` | `LOCALHOST`: no multicast at all (`with_multicast_networks([])`), discovery by unicast to this host's SPDP ports, to the static peers, and from whoever contacts the participant, every interface advertised, as Jazzy's rmw does; `OFF`: no interface and no localhost discovery, so the participant finds nobody; `SUBNET`/`SYSTEM_DEFAULT`: every interface, multicast |
+//! | `ROS_STATIC_PEERS` | `host;host;…` | the participant also announces itself (SPDP) by unicast to each host's well-known SPDP ports (participant ids 0-11 of the domain; RustDDS patch 15), with `SUBNET` and `LOCALHOST`; not with `OFF` (as Jazzy). Names are resolved at start-up; IPv6 peers are skipped |
 //! | `ROS_LOCALHOST_ONLY` | `1` | deprecated alias for `LOCALHOST` when the range is unset |
 //!
 //! ```
@@ -20,7 +20,7 @@
 //! # Ok::<(), hoppy_ros::RosError>(())
 //! ```
 
-use std::net::{IpAddr, Ipv4Addr, ToSocketAddrs, UdpSocket};
+use std::net::{IpAddr, ToSocketAddrs};
 
 use crate::{Result, RosError};
 
@@ -135,24 +135,22 @@ impl RosEnv {
         })
     }
 
-    /// The interface addresses the participant may use: `None` for all. Under `LOCALHOST`
-    /// loopback, and the address through which each static peer is reached (else a peer on
-    /// another host could not answer: it would learn only 127.0.0.1).
+    /// The interface addresses the participant may use and advertise: `None` for all.
     pub fn only_networks(&self) -> Option<Vec<IpAddr>> {
         match self.range {
-            DiscoveryRange::Subnet => None,
-            DiscoveryRange::Localhost => {
-                let mut nets = vec![IpAddr::V4(Ipv4Addr::LOCALHOST)];
-                for peer in self.static_peer_addrs() {
-                    if let Some(local) = local_address_towards(peer) {
-                        if !nets.contains(&local) {
-                            nets.push(local);
-                        }
-                    }
-                }
-                Some(nets)
-            }
+            DiscoveryRange::Subnet | DiscoveryRange::Localhost => None,
             DiscoveryRange::Off => Some(Vec::new()),
+        }
+    }
+
+    /// The interfaces used for multicast, if not those of [`Self::only_networks`]: under
+    /// `LOCALHOST` none, as Jazzy's rmw disables multicast there; discovery is then by
+    /// unicast only: to this host's SPDP ports, to the static peers, and from whoever
+    /// contacts the participant (a remote node that names this host as a static peer).
+    pub fn multicast_networks(&self) -> Option<Vec<IpAddr>> {
+        match self.range {
+            DiscoveryRange::Localhost => Some(Vec::new()),
+            DiscoveryRange::Subnet | DiscoveryRange::Off => None,
         }
     }
 
@@ -197,17 +195,11 @@ impl RosEnv {
         if let Some(nets) = self.only_networks() {
             b = b.with_only_networks(nets);
         }
+        if let Some(nets) = self.multicast_networks() {
+            b = b.with_multicast_networks(nets);
+        }
         b
     }
-}
-
-/// The local address a datagram to `peer` leaves from (the routing table's choice; a
-/// connected UDP socket sends nothing).
-fn local_address_towards(peer: IpAddr) -> Option<IpAddr> {
-    let socket = UdpSocket::bind((Ipv4Addr::UNSPECIFIED, 0)).ok()?;
-    socket.connect((peer, 7400)).ok()?;
-    let local = socket.local_addr().ok()?.ip();
-    (!local.is_loopback()).then_some(local)
 }
 
 #[cfg(test)]
@@ -265,10 +257,9 @@ mod tests {
         assert_eq!(off.only_networks(), Some(vec![]));
         assert!(!off.same_host_discovery());
         let lo = env(&[("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")]).unwrap();
-        assert_eq!(
-            lo.only_networks(),
-            Some(vec![IpAddr::V4(Ipv4Addr::LOCALHOST)])
-        );
+        assert_eq!(lo.only_networks(), None);
+        assert_eq!(lo.multicast_networks(), Some(vec![]));
+        assert!(lo.same_host_discovery());
     }
 
     #[test]
@@ -290,12 +281,14 @@ mod tests {
         ])
         .unwrap();
         assert!(off.static_peer_addrs().is_empty());
-        // A peer on this host adds nothing to LOCALHOST's loopback.
+        // LOCALHOST: every interface, no multicast (as Jazzy's rmw).
         let local = env(&[
             ("ROS_STATIC_PEERS", "127.0.0.1"),
             ("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST"),
         ])
         .unwrap();
-        assert_eq!(local.only_networks(), Some(vec![ip("127.0.0.1")]));
+        assert_eq!(local.only_networks(), None);
+        assert_eq!(local.multicast_networks(), Some(vec![]));
+        assert_eq!(local.static_peer_addrs(), [ip("127.0.0.1")]);
     }
 }
