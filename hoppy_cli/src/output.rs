@@ -67,6 +67,10 @@ pub struct LoopHealth {
     /// Realtime: steps at zero volts because the last command was older than the command
     /// timeout.
     pub steps_at_zero_volts: u64,
+    /// Realtime: steps whose command deadline was moved because the simulator's CPU was
+    /// taken from it while it waited (steal time on a VM, a stop): its controller on that CPU
+    /// could not run either. Not counted as late when their command then came.
+    pub steps_given_lost_cpu_time: u64,
     /// Realtime: how often the simulator fell far behind the wall clock and paused the world
     /// instead of catching up.
     pub slips: u64,
@@ -88,9 +92,13 @@ impl LoopHealth {
             None => String::new(),
         };
         if self.realtime {
+            let lost = match self.steps_given_lost_cpu_time {
+                0 => String::new(),
+                n => format!(", {n} given the wait time their CPU lost to the host"),
+            };
             format!(
                 "realtime loop: {} steps{placed}, {} on the previous command (theirs late), {} \
-                 at zero volts (command timeout), fell behind and paused {}x ({:.3} s)",
+                 at zero volts (command timeout), fell behind and paused {}x ({:.3} s){lost}",
                 self.steps,
                 self.steps_without_their_command,
                 self.steps_at_zero_volts,
@@ -351,6 +359,7 @@ mod tests {
             steps: 2000,
             steps_without_their_command: 37,
             steps_at_zero_volts: 4,
+            steps_given_lost_cpu_time: 0,
             slips: 1,
             slipped_s: 0.3,
             loop_rate: 1.0,
@@ -360,10 +369,22 @@ mod tests {
         assert!(
             text.contains(
                 "realtime loop: 2000 steps, 37 on the previous command (theirs late), 4 at zero \
-                 volts (command timeout), fell behind and paused 1x (0.300 s)"
+                 volts (command timeout), fell behind and paused 1x (0.300 s)\n"
             ),
             "{text}"
         );
+        if let Some(l) = s.closed_loop.as_mut() {
+            l.steps_given_lost_cpu_time = 12;
+        }
+        assert!(
+            table(&s)
+                .contains("paused 1x (0.300 s), 12 given the wait time their CPU lost to the host"),
+            "{}",
+            table(&s)
+        );
+        if let Some(l) = s.closed_loop.as_mut() {
+            l.steps_given_lost_cpu_time = 0;
+        }
         let mut json = Vec::new();
         write_hops(&mut json, Format::Json, &[], &s).expect("write");
         let v: serde_json::Value = serde_json::from_slice(&json).expect("json");

@@ -330,6 +330,7 @@ struct SimStatus {
     steps: u64,
     missed: u64,
     timeouts: u64,
+    cpu_lost: u64,
     slips: u64,
     slipped_s: f64,
     loop_rate: f64,
@@ -355,6 +356,7 @@ impl SimStatus {
             steps: count("steps"),
             missed: count("missed_commands"),
             timeouts: count("command_timeouts"),
+            cpu_lost: count("cpu_lost_steps"),
             slips: count("slips"),
             slipped_s: get("slipped_s").and_then(|v| v.parse().ok()).unwrap_or(0.0),
             loop_rate: get("loop_rate")
@@ -369,6 +371,7 @@ impl SimStatus {
             steps: self.steps,
             steps_without_their_command: self.missed,
             steps_at_zero_volts: self.timeouts,
+            steps_given_lost_cpu_time: self.cpu_lost,
             slips: self.slips,
             slipped_s: self.slipped_s,
             loop_rate: self.loop_rate,
