@@ -14,8 +14,8 @@
 //! Linux only: run time from `CLOCK_THREAD_CPUTIME_ID` (exact at the call, and without steal
 //! time when the kernel accounts it, `CONFIG_PARAVIRT_TIME_ACCOUNTING`), waiting time from
 //! `/proc/thread-self/schedstat`, blocking from `getrusage(RUSAGE_THREAD)`'s voluntary
-//! context switches (a `sched_yield` is not one). A kernel that counts steal as run time shows none lost:
-//! the conservative way round.
+//! context switches (a `sched_yield` is not one). A kernel that counts steal as run time
+//! shows none lost: the conservative way round.
 
 use std::fs::File;
 use std::os::unix::fs::FileExt;
@@ -82,13 +82,16 @@ impl LostCpu {
 
 /// How often the calling thread has blocked (voluntary context switches).
 fn voluntary_switches() -> Option<libc::c_long> {
+    thread_usage().map(|u| u.ru_nvcsw)
+}
+
+/// `getrusage(RUSAGE_THREAD)` of the calling thread (its context switches, here and in
+/// `spin_backoff`).
+pub(crate) fn thread_usage() -> Option<libc::rusage> {
     // SAFETY: rusage is plain data; zeroed is a valid value.
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
     // SAFETY: `usage` is a valid rusage that lives for the call.
-    if unsafe { libc::getrusage(libc::RUSAGE_THREAD, &mut usage) } != 0 {
-        return None;
-    }
-    Some(usage.ru_nvcsw)
+    (unsafe { libc::getrusage(libc::RUSAGE_THREAD, &mut usage) } == 0).then_some(usage)
 }
 
 /// CPU time the calling thread has run, in ns.

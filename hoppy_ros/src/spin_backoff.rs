@@ -44,11 +44,8 @@ pub(crate) fn contended_yield(too_long: impl FnOnce() -> bool) -> bool {
 
 /// This thread's involuntary context switches (a `sched_yield` that lets another thread run
 /// is one).
-fn involuntary_switches() -> Option<i64> {
-    // SAFETY: getrusage only writes the struct it is given.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let rc = unsafe { libc::getrusage(libc::RUSAGE_THREAD, &mut usage) };
-    (rc == 0).then_some(usage.ru_nivcsw)
+fn involuntary_switches() -> Option<libc::c_long> {
+    crate::lost_cpu::thread_usage().map(|u| u.ru_nivcsw)
 }
 
 /// Whether a wait of this thread starting at `now` may poll.
