@@ -192,6 +192,7 @@ impl NodeBuilder {
             }
         };
 
+        crate::wire::announce_graph_hashes();
         let participant = env
             .participant_builder()
             .build()

@@ -29,6 +29,17 @@ pub(crate) fn announce_service_hash<S: RosService>() {
     announce(&S::Response::dds_type_name(), S::type_hash());
 }
 
+/// The hashes of the endpoints that ros2-client creates on its own: the `ros_discovery_info`
+/// reader and writer of its Context, and the `/parameter_events` writer of every node. Called
+/// before the Context is made, so that they announce them too.
+pub(crate) fn announce_graph_hashes() {
+    announce(
+        "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_",
+        hoppy_msgs::type_description::type_hash("rmw_dds_common/msg/ParticipantEntitiesInfo"),
+    );
+    announce_type_hash::<hoppy_msgs::rcl_interfaces::ParameterEvent>();
+}
+
 fn announce(dds_type: &str, hash: Result<String, MsgError>) {
     match hash {
         Ok(hash) => rustdds::set_type_user_data(dds_type, format!("typehash={hash};").into_bytes()),

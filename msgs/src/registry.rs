@@ -130,6 +130,18 @@ pub static INTERFACES: &[InterfaceFile] = &[
         "std_msg_defs/rcl_interfaces/srv/SetParametersAtomically.srv"
     ),
     interface!(
+        "rmw_dds_common/msg/Gid",
+        "std_msg_defs/rmw_dds_common/msg/Gid.msg"
+    ),
+    interface!(
+        "rmw_dds_common/msg/NodeEntitiesInfo",
+        "std_msg_defs/rmw_dds_common/msg/NodeEntitiesInfo.msg"
+    ),
+    interface!(
+        "rmw_dds_common/msg/ParticipantEntitiesInfo",
+        "std_msg_defs/rmw_dds_common/msg/ParticipantEntitiesInfo.msg"
+    ),
+    interface!(
         "rosgraph_msgs/msg/Clock",
         "std_msg_defs/rosgraph_msgs/msg/Clock.msg"
     ),

@@ -211,7 +211,13 @@ fn rust_types_match_their_definitions() {
 #[test]
 fn every_embedded_definition_has_a_rust_type() {
     let covered: Vec<&str> = all_types!(check).into_iter().map(|(n, _)| n).collect();
-    let hash_only = ["service_msgs/msg/ServiceEventInfo"];
+    let hash_only = [
+        "service_msgs/msg/ServiceEventInfo",
+        // ros_discovery_info: ros2-client has the types; we only announce the hash.
+        "rmw_dds_common/msg/Gid",
+        "rmw_dds_common/msg/NodeEntitiesInfo",
+        "rmw_dds_common/msg/ParticipantEntitiesInfo",
+    ];
     for file in INTERFACES {
         let names: Vec<String> = if file.type_name.contains("/srv/") {
             vec![

@@ -82,6 +82,14 @@ const KNOWN: &[(&str, &str)] = &[
         "rcl_interfaces/srv/DescribeParameters",
         "845b484d71eb0673dae682f2e3ba3c4851a65a3dcfb97bddd82c5b57e91e4cff",
     ),
+    // The `ros_discovery_info` type, as zenoh-plugin-ros2dds quotes it for Iron and Jazzy
+    // (`ros_discovery.rs`)
+    // (rosbags' type store gives another value for it: it hashes `char` as a char, where rosidl
+    // maps a `.msg` `char` to `uint8`).
+    (
+        "rmw_dds_common/msg/ParticipantEntitiesInfo",
+        "91a0593bacdcc50ea9bdcf849a938b128412cc1ea821245c663bcd26f83c295e",
+    ),
 ];
 
 #[test]

@@ -234,6 +234,11 @@ def test_a_reply_waits_for_the_clients_reply_reader(talker):
 # msgs/tests/type_hashes.rs).
 JOINT_STATE_HASH = "RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e"
 GET_PARAMETERS_HASH = "RIHS01_bf9803d5c74cf989a5de3e0c2e99444599a627c7ff75f97b8c05b01003675cbc"
+PARAMETER_EVENT_HASH = "RIHS01_043e627780fcad87a22d225bc2a037361dba713fca6a6b9f4b869a5aa0393204"
+# As zenoh-plugin-ros2dds quotes it for Jazzy (rosbags hashes `char` differently from rosidl).
+PARTICIPANT_ENTITIES_INFO_HASH = (
+    "RIHS01_91a0593bacdcc50ea9bdcf849a938b128412cc1ea821245c663bcd26f83c295e"
+)
 
 
 def _endpoints(dp, topic_cls, topics, timeout=10.0):
@@ -270,6 +275,33 @@ def test_endpoints_announce_the_jazzy_type_hash(talker, dp):
     request = "rq/interop_talker/get_parametersRequest"
     subs = _endpoints(dp, BuiltinTopicDcpsSubscription, [request])
     assert user_data(subs[request]) == f"typehash={GET_PARAMETERS_HASH};".encode()
+
+
+def test_the_graph_endpoints_announce_the_jazzy_type_hash(talker, dp):
+    """ros2-client makes some endpoints on its own: the participant's `ros_discovery_info`
+    reader and writer, and a second `/parameter_events` writer per node. They announce their
+    Jazzy hashes too: every writer on those topics (the Python peer has none)."""
+    from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsPublication
+    from cyclonedds.qos import Policy
+
+    wanted = {"ros_discovery_info": PARTICIPANT_ENTITIES_INFO_HASH,
+              "rt/parameter_events": PARAMETER_EVENT_HASH}
+    reader = BuiltinDataReader(dp, BuiltinTopicDcpsPublication)
+    writers = {topic: {} for topic in wanted}
+    deadline = time.monotonic() + 10.0
+    # The talker's node has both /parameter_events writers; wait for two.
+    while time.monotonic() < deadline and not (
+        writers["ros_discovery_info"] and len(writers["rt/parameter_events"]) >= 2
+    ):
+        for s in reader.take(N=256):
+            if s.topic_name in wanted:
+                writers[s.topic_name][s.key] = s.qos[Policy.Userdata].data
+        time.sleep(0.05)
+    assert writers["ros_discovery_info"], "no ros_discovery_info writer discovered"
+    assert len(writers["rt/parameter_events"]) >= 2, writers
+    for topic, hash_ in wanted.items():
+        for data in writers[topic].values():
+            assert data == f"typehash={hash_};".encode(), (topic, data)
 
 
 def test_rosout_carries_log_records(talker_bin, dp):
