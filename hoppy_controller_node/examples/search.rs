@@ -3,14 +3,17 @@
 //!
 //! `cargo run --release -p hoppy_controller_node --example search -- [--speeds 0.6,1.0,1.4]
 //! [--time S] [--generations N] [--lambda N] [--sigma S] [--min-sigma S] [--seed N] [--params FILE.yaml]
-//! [--only name,name,...] [--coordinate] [--robust]`
+//! [--only name,name,...] [--coordinate] [--robust | --battery]`
 //!
 //! Score of a parameter set: for every mode and commanded speed, the mean forward speed over
 //! the hops after 5 s against the command (relative error), plus the worst single hop's
 //! relative error over the last 10 hops (weighted 0.25); a run that ends in an error, falls
 //! or brings the hip within 3 cm of the ground scores 10. The score is the worst case over modes and speeds (lower is better). With
 //! `--robust`, the top speed must also survive a 10 % higher horizontal peak limit and forward
-//! and backward kicks (1.5 N s at 4 s, back on speed after 7.5 s).
+//! and backward kicks (1.5 N s at 4 s, back on speed after 7.5 s). With `--battery`, the score
+//! is the `check_params` battery at the top speed (`tests/common/battery.rs`): the worst speed
+//! error of its core cases (tracking, the peak limit +-10 %, rounded values, sensor variants)
+//! plus 0.02 for each of its kicks and dropouts that is not recovered from.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -60,6 +63,29 @@ const SEARCHED: &[(&str, f64)] = &[
 /// only in the simulator, so it would sink through and could get up again).
 fn below(r: &common::RunReport) -> bool {
     r.min_hip < 0.03
+}
+
+/// The score of `--battery`, with the tracking cases' errors.
+fn battery_score(params: &HoppingParams, top: f64) -> (f64, Vec<f64>) {
+    let mut core = 0.0f64;
+    let mut missed = 0;
+    let mut tracking = Vec::new();
+    for case in common::battery::cases(params, top) {
+        let o = common::battery::run(&case);
+        if case.disturbance {
+            missed += usize::from(!o.ok);
+        } else {
+            core = core.max(o.error);
+        }
+        if case.name.ends_with(" m/s") {
+            tracking.push(o.error);
+        }
+        // Already worse than any useful set: skip the rest.
+        if core >= 10.0 {
+            break;
+        }
+    }
+    (core + 0.02 * missed as f64, tracking)
 }
 
 fn score(params: &HoppingParams, speeds: &[f64], time: f64, robust: bool) -> (f64, Vec<f64>) {
@@ -130,6 +156,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut only: Option<Vec<String>> = None;
     let mut coordinate = false;
     let mut robust = false;
+    let mut battery = false;
     while let Some(a) = args.next() {
         let mut next = |what: &str| args.next().ok_or(format!("{a} needs {what}"));
         match a.as_str() {
@@ -150,6 +177,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             "--coordinate" => coordinate = true,
             "--robust" => robust = true,
+            "--battery" => battery = true,
             "--only" => only = Some(next("names")?.split(',').map(String::from).collect()),
             other => return Err(format!("unknown argument {other}").into()),
         }
@@ -160,7 +188,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .filter(|(n, _)| only.as_ref().is_none_or(|o| o.iter().any(|x| x == n)))
         .collect();
     let mut rng = SplitMix64::new(seed);
-    let (mut best, means) = score(&params, &speeds, time, robust);
+    let top = speeds.iter().copied().fold(0.0, f64::max);
+    let evaluate = |p: &HoppingParams| {
+        if battery {
+            battery_score(p, top)
+        } else {
+            score(p, &speeds, time, robust)
+        }
+    };
+    let (mut best, means) = evaluate(&params);
     println!("start score {best:.4} means {means:.3?}");
     let threads = std::thread::available_parallelism().map_or(2, |n| n.get());
     for g in 0..generations {
@@ -196,12 +232,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         std::thread::scope(|s| {
             for _ in 0..threads {
                 let (work, results) = (work.clone(), results.clone());
-                let speeds = &speeds;
+                let evaluate = &evaluate;
                 s.spawn(move || loop {
                     let Some((i, p)) = work.lock().expect("work").next() else {
                         break;
                     };
-                    let r = score(&p, speeds, time, robust);
+                    let r = evaluate(&p);
                     results.lock().expect("results").push((i, p, r));
                 });
             }

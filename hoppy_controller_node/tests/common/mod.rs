@@ -3,6 +3,8 @@
 //! the true simulated state.
 #![allow(dead_code)]
 
+pub mod battery;
+
 use std::sync::Arc;
 
 use hoppy_controller_node::{ControlPhase, ControllerInput, HoppingController, HoppingParams};

@@ -1,0 +1,175 @@
+//! A battery of closed-loop cases that says how robust a parameter set is at a top speed:
+//! tracking at 0.6, 1.0 and the top speed, then at the top speed the peak limit 10 % lower and
+//! higher, the values rounded to three digits, no gantry encoders, no measured velocities
+//! (the "core" cases, where a gait that is not on a cliff must keep tracking), and kicks at
+//! four phases of a hop and a 0.1 s dropout (the "disturbance" cases, to be recovered from).
+//! Used by the `check_params` and `search` examples.
+
+use hoppy_controller_node::hopping::LIMITS;
+use hoppy_controller_node::HoppingParams;
+use hoppy_sim_node::{FidelityMode, Kick};
+
+use super::{simulate, RunConfig, RunReport};
+
+const SETTLE: f64 = 5.0;
+const DURATION: f64 = 12.0;
+const FLOOR: f64 = 0.03;
+
+/// One case of the battery.
+pub struct Case {
+    pub name: String,
+    pub cfg: RunConfig,
+    /// The speed is judged over the hops after this time.
+    pub after: f64,
+    pub speed: f64,
+    /// A disturbance to recover from (kick, dropout), not a variant that must keep tracking.
+    pub disturbance: bool,
+}
+
+/// How a case went.
+pub struct Outcome {
+    /// Within 10 % of the command, still hopping, the hip above 3 cm.
+    pub ok: bool,
+    /// Relative speed error, 10 for a run that erred, fell or stopped hopping.
+    pub error: f64,
+    /// A line for people.
+    pub line: String,
+}
+
+/// Runs a case.
+pub fn run(case: &Case) -> Outcome {
+    judge(case, &simulate(&case.cfg))
+}
+
+fn judge(case: &Case, r: &RunReport) -> Outcome {
+    let (mean, n) = r.mean_speed_after(case.after);
+    let apex = r.min_apex_after(case.after);
+    let hopping = r.error.is_none() && n >= 8 && apex > 0.165 && r.min_hip > FLOOR;
+    let error = if hopping {
+        ((mean - case.speed) / case.speed).abs()
+    } else {
+        10.0
+    };
+    let ok = error < 0.10;
+    let err = r.error.as_deref().unwrap_or("");
+    Outcome {
+        ok,
+        error,
+        line: format!(
+            "{:<44} {:>6.3} m/s ({:+5.1} %) over {:>3} hops, apex >= {:.3} m, hip >= {:+.3} m {} {err}",
+            case.name,
+            mean,
+            100.0 * (mean - case.speed) / case.speed,
+            n,
+            apex,
+            r.min_hip,
+            if ok { "ok" } else { "FAIL" },
+        ),
+    }
+}
+
+/// The parameters rounded to three significant digits.
+pub fn rounded(params: &HoppingParams) -> HoppingParams {
+    let mut p = params.clone();
+    for l in LIMITS {
+        if let Some(slot) = p.value_mut(l.name) {
+            if *slot != 0.0 && slot.is_finite() {
+                let digits = 3 - 1 - slot.abs().log10().floor() as i32;
+                let scale = 10f64.powi(digits);
+                *slot = (*slot * scale).round() / scale;
+            }
+        }
+    }
+    p
+}
+
+/// The battery for `params` at the top speed `top`.
+pub fn cases(params: &HoppingParams, top: f64) -> Vec<Case> {
+    let mut out = Vec::new();
+    for mode in [FidelityMode::Reference, FidelityMode::Physical] {
+        let base = |v: f64| {
+            let mut cfg = RunConfig::new(mode, v);
+            cfg.params = params.clone();
+            cfg.params.speed_command = v;
+            cfg.duration = DURATION;
+            cfg
+        };
+        for v in [0.6, 1.0, top] {
+            out.push(Case {
+                name: format!("{mode:?} {v} m/s"),
+                cfg: base(v),
+                after: SETTLE,
+                speed: v,
+                disturbance: false,
+            });
+        }
+        let kicks: [(&str, f64, [f64; 3]); 4] = [
+            ("forward 1.5 N s", 0.0, [0.0, 1.5, 0.0]),
+            ("backward 1.5 N s", 0.0, [0.0, -1.5, 0.0]),
+            ("sideways 25 N", 0.0997, [-25.0, 0.0, 0.0]),
+            ("downward 10 N", 0.0497, [0.0, 0.0, -10.0]),
+        ];
+        for (what, duration, force) in kicks {
+            for phase in [0.0, 0.05, 0.1, 0.15] {
+                let t = 5.0003 + phase;
+                let mut cfg = base(top);
+                cfg.kicks = vec![Kick { t, duration, force }];
+                out.push(Case {
+                    name: format!("{mode:?} {top}: {what} at {t:.2} s"),
+                    cfg,
+                    after: t + 3.0,
+                    speed: top,
+                    disturbance: true,
+                });
+            }
+        }
+        for factor in [0.9, 1.1] {
+            let mut cfg = base(top);
+            cfg.params.horizontal_peak_limit *= factor;
+            out.push(Case {
+                name: format!("{mode:?} {top}: peak limit x{factor}"),
+                cfg,
+                after: SETTLE,
+                speed: top,
+                disturbance: false,
+            });
+        }
+        let mut cfg = base(top);
+        cfg.params = rounded(&cfg.params);
+        out.push(Case {
+            name: format!("{mode:?} {top}: values to 3 digits"),
+            cfg,
+            after: SETTLE,
+            speed: top,
+            disturbance: false,
+        });
+        let mut cfg = base(top);
+        cfg.gantry = false;
+        out.push(Case {
+            name: format!("{mode:?} {top}: no gantry encoders"),
+            cfg,
+            after: SETTLE,
+            speed: top,
+            disturbance: false,
+        });
+        let mut cfg = base(top);
+        cfg.velocities = false;
+        out.push(Case {
+            name: format!("{mode:?} {top}: no measured velocities"),
+            cfg,
+            after: SETTLE,
+            speed: top,
+            disturbance: false,
+        });
+        let mut cfg = base(top);
+        cfg.stalls = vec![(5.0003, 0.1)];
+        out.push(Case {
+            name: format!("{mode:?} {top}: 0.1 s dropout at 5 s"),
+            cfg,
+            after: 8.0,
+            speed: top,
+            disturbance: true,
+        });
+    }
+    out
+}
