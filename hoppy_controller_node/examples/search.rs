@@ -57,6 +57,8 @@ const SEARCHED: &[(&str, f64)] = &[
     ("liftoff_retraction", 0.01),
     ("foot_offset", 0.01),
     ("min_stance_time", 0.01),
+    ("speed_reset_error", 0.1),
+    ("speed_ramp", 0.3),
 ];
 
 /// The hip came within 3 cm of the ground: the body would be on it (contact is at the toe

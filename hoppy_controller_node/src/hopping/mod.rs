@@ -282,6 +282,13 @@ impl HoppingController {
                     let flew = self
                         .last_flight
                         .is_some_and(|f| f >= self.params.regulator_min_flight);
+                    // Slower means towards zero from the reference's side (commands may be
+                    // backwards); the reference is not reversed or raised by this.
+                    let reset = self.params.speed_reset_error;
+                    let along = self.v_ref.signum();
+                    if reset > 0.0 && along * (self.v_ref - v) > reset {
+                        self.v_ref = along * (along * v).clamp(0.0, along * self.v_ref);
+                    }
                     if flew {
                         self.regulator.update(&self.params, self.v_ref, v);
                     } else {

@@ -131,6 +131,11 @@ pub struct HoppingParams {
     /// this long (s), [0, 1]; after a shorter one (or a re-armed stance) it releases its
     /// integral. Default 0.05.
     pub regulator_min_flight: f64,
+    /// A measured hop slower than the speed reference by more than this (m/s), [0, 3], sets
+    /// the reference down to the measured speed, from where it ramps back to the command at
+    /// `speed_ramp`, as from rest: after a kick or a stumble the regulator then asks for what
+    /// the gait can take from there, not for the full command at once. 0 (the default): off.
+    pub speed_reset_error: f64,
     /// In flight, while the leg is at `max_leg_length`, the knee is first driven towards
     /// `q_stance[1]` with this stiffness (N m/rad), [0, 10]: the foot PD cannot bend a straight
     /// leg. Default 0.5.
@@ -179,6 +184,7 @@ impl Default for HoppingParams {
             min_flight_time: 0.03,
             rearm_time: 0.1,
             regulator_min_flight: 0.05,
+            speed_reset_error: 0.0,
             unfold_stiffness: 0.5,
             unfold_damping: 0.05,
         }
@@ -271,6 +277,7 @@ param_table! {
     ("min_flight_time", 0.0, 1.0, "touchdown ignored before this (s)", |p| p.min_flight_time),
     ("rearm_time", 0.0, 10.0, "persistent contact starts a stance after (s)", |p| p.rearm_time),
     ("regulator_min_flight", 0.0, 1.0, "speed regulator skips hops with shorter flights (s)", |p| p.regulator_min_flight),
+    ("speed_reset_error", 0.0, 3.0, "speed reference reset to a hop slower by more than this (m/s; 0 off)", |p| p.speed_reset_error),
     ("unfold_stiffness", 0.0, 10.0, "flight knee stiffness towards q_stance on a straight leg (N m/rad)", |p| p.unfold_stiffness),
     ("unfold_damping", 0.0, 10.0, "damping of that knee drive (N m s/rad)", |p| p.unfold_damping),
 }

@@ -479,3 +479,58 @@ fn a_straight_leg_in_flight_is_bent_at_the_knee() {
     assert!(on < off - 0.1, "with the drive {on} N m, without {off} N m");
     assert!((on - off) >= p.unfold_stiffness * p.q_stance[1] - 1e-9);
 }
+
+/// Hops 1 and 2 of `peaks_after_a_short_flight`'s pattern (gantry speed from `sample`): the
+/// controller's output at the end of hop 2, the first one with a speed estimate.
+fn after_the_first_measured_hop(p: &HoppingParams) -> ControllerOutput {
+    let mut c = controller(p.clone());
+    let mut last = None;
+    for (from, to, contact) in [
+        (0, 100, false),
+        (100, 201, true),
+        (201, 300, false),
+        (300, 401, true),
+    ] {
+        for k in from..to {
+            last = Some(c.process(&sample(k, contact)).expect("sample"));
+        }
+    }
+    last.expect("samples")
+}
+
+#[test]
+fn a_hop_far_slower_than_the_reference_restarts_the_ramp_from_its_speed() {
+    // The reference is at the 2.5 m/s command (fast ramp); the gantry says the robot makes
+    // much less.
+    let p = HoppingParams {
+        speed_command: 2.5,
+        speed_ramp: 2.0,
+        ..HoppingParams::default()
+    };
+    let off = after_the_first_measured_hop(&p);
+    assert_eq!(off.hops, 2);
+    let v = off.speed_estimate;
+    // 2 m/s^2 over 401 samples of 1 ms, no reset: well above the hop's speed.
+    assert!(
+        (off.speed_reference - 0.802).abs() < 1e-9,
+        "{}",
+        off.speed_reference
+    );
+    assert!(v > 0.1 && off.speed_reference - v > 0.2, "estimate {v}");
+    let on = after_the_first_measured_hop(&HoppingParams {
+        speed_reset_error: 0.2,
+        ..p.clone()
+    });
+    // Reset to the measured speed at liftoff, then ramping again at 2 m/s^2 (a few samples).
+    assert!(
+        on.speed_reference >= v && on.speed_reference < v + 0.05,
+        "reference {} for a hop at {v}",
+        on.speed_reference
+    );
+    // A hop within the band leaves the reference alone.
+    let wide = after_the_first_measured_hop(&HoppingParams {
+        speed_reset_error: 2.9,
+        ..p
+    });
+    assert_eq!(wide.speed_reference, off.speed_reference);
+}
