@@ -13,7 +13,8 @@
 //! and backward kicks (1.5 N s at 4 s, back on speed after 7.5 s). With `--battery`, the score
 //! is the `check_params` battery at the top speed (`tests/common/battery.rs`): the worst speed
 //! error of its core cases (tracking, the peak limit +-10 %, rounded values, sensor variants)
-//! plus 0.02 for each of its kicks and dropouts that is not recovered from.
+//! with four times its excess over 7.5 % added (a margin inside the 10 % band), plus 0.01 for
+//! each of its kicks and dropouts that is not recovered from.
 
 #[path = "../tests/common/mod.rs"]
 mod common;
@@ -72,7 +73,7 @@ fn battery_score(params: &HoppingParams, top: f64) -> (f64, Vec<f64>) {
     let mut core = 0.0f64;
     let mut missed = 0;
     let mut tracking = Vec::new();
-    for case in common::battery::cases(params, top) {
+    for case in common::battery::cases(params, top, 0.0) {
         let o = common::battery::run(&case);
         if case.disturbance {
             missed += usize::from(!o.ok);
@@ -87,7 +88,11 @@ fn battery_score(params: &HoppingParams, top: f64) -> (f64, Vec<f64>) {
             break;
         }
     }
-    (core + 0.02 * missed as f64, tracking)
+    // Tracking first, with a margin inside the 10 % band; then every disturbance recovered.
+    (
+        core + 4.0 * (core - 0.075).max(0.0) + 0.01 * missed as f64,
+        tracking,
+    )
 }
 
 fn score(params: &HoppingParams, speeds: &[f64], time: f64, robust: bool) -> (f64, Vec<f64>) {
@@ -257,7 +262,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             println!("gen {g} score {best:.4} sigma {sigma:.3} means {means:.3?}");
             for (name, _) in &searched {
-                println!("  {name}: {:.5}", params.value(name).unwrap_or(f64::NAN));
+                println!("  {name}: {}", params.value(name).unwrap_or(f64::NAN));
             }
         } else {
             sigma = (sigma * 0.9).max(min_sigma);

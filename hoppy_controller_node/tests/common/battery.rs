@@ -2,7 +2,7 @@
 //! tracking at 0.6, 1.0 and the top speed, then at the top speed the peak limit 10 % lower and
 //! higher, the values rounded to three digits, no gantry encoders, no measured velocities
 //! (the "core" cases, where a gait that is not on a cliff must keep tracking), and kicks at
-//! four phases of a hop and a 0.1 s dropout (the "disturbance" cases, to be recovered from).
+//! eight phases of a hop and a 0.1 s dropout (the "disturbance" cases, to be recovered from).
 //! Used by the `check_params` and `search` examples.
 
 use hoppy_controller_node::hopping::LIMITS;
@@ -14,6 +14,9 @@ use super::{simulate, RunConfig, RunReport};
 const SETTLE: f64 = 5.0;
 const DURATION: f64 = 12.0;
 const FLOOR: f64 = 0.03;
+
+/// A variant of the top-speed run: its name and what it changes.
+type Variant = (&'static str, fn(&mut RunConfig));
 
 /// One case of the battery.
 pub struct Case {
@@ -83,8 +86,10 @@ pub fn rounded(params: &HoppingParams) -> HoppingParams {
     p
 }
 
-/// The battery for `params` at the top speed `top`.
-pub fn cases(params: &HoppingParams, top: f64) -> Vec<Case> {
+/// The battery for `params` at the top speed `top`; the kicks and the dropout start at
+/// `5.0003 + offset` s and every 25 ms up to 0.175 s later (a search scores on offset 0; other
+/// offsets check it on phases it never saw).
+pub fn cases(params: &HoppingParams, top: f64, offset: f64) -> Vec<Case> {
     let mut out = Vec::new();
     for mode in [FidelityMode::Reference, FidelityMode::Physical] {
         let base = |v: f64| {
@@ -110,8 +115,9 @@ pub fn cases(params: &HoppingParams, top: f64) -> Vec<Case> {
             ("downward 10 N", 0.0497, [0.0, 0.0, -10.0]),
         ];
         for (what, duration, force) in kicks {
-            for phase in [0.0, 0.05, 0.1, 0.15] {
-                let t = 5.0003 + phase;
+            // Eight phases over 0.175 s: at least one hop of the gaits of interest.
+            for phase in (0..8).map(|i| 0.025 * f64::from(i)) {
+                let t = 5.0003 + offset + phase;
                 let mut cfg = base(top);
                 cfg.kicks = vec![Kick { t, duration, force }];
                 out.push(Case {
@@ -123,11 +129,19 @@ pub fn cases(params: &HoppingParams, top: f64) -> Vec<Case> {
                 });
             }
         }
-        for factor in [0.9, 1.1] {
+        // Variants that must keep tracking: not on a cliff of a parameter or a sensor.
+        let variants: [Variant; 5] = [
+            ("peak limit x0.9", |c| c.params.horizontal_peak_limit *= 0.9),
+            ("peak limit x1.1", |c| c.params.horizontal_peak_limit *= 1.1),
+            ("values to 3 digits", |c| c.params = rounded(&c.params)),
+            ("no gantry encoders", |c| c.gantry = false),
+            ("no measured velocities", |c| c.velocities = false),
+        ];
+        for (what, change) in variants {
             let mut cfg = base(top);
-            cfg.params.horizontal_peak_limit *= factor;
+            change(&mut cfg);
             out.push(Case {
-                name: format!("{mode:?} {top}: peak limit x{factor}"),
+                name: format!("{mode:?} {top}: {what}"),
                 cfg,
                 after: SETTLE,
                 speed: top,
@@ -135,38 +149,11 @@ pub fn cases(params: &HoppingParams, top: f64) -> Vec<Case> {
             });
         }
         let mut cfg = base(top);
-        cfg.params = rounded(&cfg.params);
+        cfg.stalls = vec![(5.0003 + offset, 0.1)];
         out.push(Case {
-            name: format!("{mode:?} {top}: values to 3 digits"),
+            name: format!("{mode:?} {top}: 0.1 s dropout at {:.2} s", 5.0003 + offset),
             cfg,
-            after: SETTLE,
-            speed: top,
-            disturbance: false,
-        });
-        let mut cfg = base(top);
-        cfg.gantry = false;
-        out.push(Case {
-            name: format!("{mode:?} {top}: no gantry encoders"),
-            cfg,
-            after: SETTLE,
-            speed: top,
-            disturbance: false,
-        });
-        let mut cfg = base(top);
-        cfg.velocities = false;
-        out.push(Case {
-            name: format!("{mode:?} {top}: no measured velocities"),
-            cfg,
-            after: SETTLE,
-            speed: top,
-            disturbance: false,
-        });
-        let mut cfg = base(top);
-        cfg.stalls = vec![(5.0003, 0.1)];
-        out.push(Case {
-            name: format!("{mode:?} {top}: 0.1 s dropout at 5 s"),
-            cfg,
-            after: 8.0,
+            after: 8.0 + offset,
             speed: top,
             disturbance: true,
         });
