@@ -27,8 +27,8 @@ pub struct RunArgs {
     /// Simulated seconds to run instead of a number of hops.
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Commanded forward speed (m/s).
-    #[arg(long, default_value_t = 1.0)]
+    /// Commanded forward speed (m/s; negative: backwards).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub speed: f64,
     /// Output format.
     #[arg(long, value_enum, default_value = "table")]
@@ -87,6 +87,25 @@ pub struct RunArgs {
     /// another host, both with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`).
     #[arg(long, conflicts_with_all = ["controller_params", "controller_params_file"])]
     pub external_controller: bool,
+}
+
+/// Above this commanded speed (m/s) the default gains saturate (measured: about 1.07 m/s for a
+/// 1.4 m/s command, hoppy_controller_node's README); `config/high_speed.yaml` goes faster.
+const DEFAULT_GAINS_TOP_SPEED: f64 = 1.1;
+
+/// A note for a fast command run with the default gains, which cannot reach it.
+fn fast_running_note(args: &RunArgs) -> Option<String> {
+    let defaults = args.controller_params_file.is_none()
+        && args.controller_params.is_empty()
+        && !args.external_controller;
+    (defaults && args.speed.abs() > DEFAULT_GAINS_TOP_SPEED).then(|| {
+        format!(
+            "hoppy run: note: with the default gains the controller tops out at about 1.07 m/s; \
+             for {} m/s add --controller-params-file \
+             hoppy_controller_node/config/high_speed.yaml",
+            args.speed
+        )
+    })
 }
 
 /// How long the nodes poll for a lockstep reply before blocking, by default. A lockstep step
@@ -559,6 +578,9 @@ pub fn run(args: RunArgs) -> Result<()> {
         // Checked here, so a bad file is our error, not a controller that will not start.
         crate::sim::controller_params_from_ros_file(f)?;
     }
+    if let Some(note) = fast_running_note(&args) {
+        eprintln!("{note}");
+    }
 
     // Controller first, so the simulator's first step finds it.
     let mut ctrl = match &ctrl_exe {
@@ -773,6 +795,32 @@ mod tests {
         assert_eq!(lo.len(), 6);
         assert!((lo[5].1 - 0.8).abs() < 1e-3, "{lo:?}");
         assert!((output::steady_speed(&lo) - 1.0).abs() < 0.01, "{lo:?}");
+    }
+
+    #[test]
+    fn a_fast_command_with_the_default_gains_gets_a_note() {
+        #[derive(clap::Parser)]
+        struct Cmd {
+            #[command(flatten)]
+            run: RunArgs,
+        }
+        let note = |argv: &[&str]| {
+            let cmd = <Cmd as clap::Parser>::try_parse_from(
+                std::iter::once("run").chain(argv.iter().copied()),
+            )
+            .expect("arguments");
+            fast_running_note(&cmd.run)
+        };
+        let n = note(&["--speed", "1.4"]).expect("a note at 1.4 m/s");
+        assert!(n.contains("high_speed.yaml"), "{n}");
+        assert!(note(&["--speed", "-1.3"]).is_some());
+        assert_eq!(note(&["--speed", "1.0"]), None);
+        let file = ["--speed", "1.4", "--controller-params-file", "f.yaml"];
+        assert_eq!(note(&file), None);
+        assert_eq!(
+            note(&["--speed", "1.4", "--controller-param", "kp_flight:=900.0"]),
+            None
+        );
     }
 
     #[test]

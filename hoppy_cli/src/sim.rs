@@ -67,8 +67,8 @@ pub struct SimArgs {
     /// without DURATION). Repeatable.
     #[arg(long = "kick", value_name = "T:FX,FY,FZ[:DUR]")]
     pub kicks: Vec<String>,
-    /// Commanded forward speed for the hopping controller (m/s).
-    #[arg(long)]
+    /// Commanded forward speed for the hopping controller (m/s; negative: backwards).
+    #[arg(long, allow_negative_numbers = true)]
     pub speed: Option<f64>,
     /// Hopping controller parameters: a ROS 2 parameter file (as the node takes with
     /// `--params-file`, e.g. `hoppy_controller_node/config/high_speed.yaml`), or YAML of its

@@ -99,9 +99,9 @@ fn steady_speed_over_dds(mode: &str, v: f64, extra: &[&str]) -> (f64, u64) {
     )
 }
 
-/// The tracking test over DDS: from rest, 0.6 and 1.0 m/s in both fidelity modes within 10 %;
-/// 1.4 m/s with the fast-running parameter file at its measured top speed (above 1.2 m/s, not
-/// within 10 %: see the controller's README).
+/// The tracking test over DDS: from rest, 0.6 and 1.0 m/s in both fidelity modes within 10 %
+/// with the defaults, and 1.4 m/s within 10 % with the fast-running parameter file
+/// (`hoppy_controller_node/config/high_speed.yaml`; the defaults saturate at about 1.07).
 #[test]
 fn over_dds_it_tracks_commanded_speeds_in_both_modes() {
     for mode in ["reference", "physical"] {
@@ -119,7 +119,7 @@ fn over_dds_it_tracks_commanded_speeds_in_both_modes() {
         );
         let (steady, hops) = steady_speed_over_dds(mode, 1.4, &["--controller-params-file", file]);
         assert!(
-            steady > 1.2 && steady < 1.4,
+            ((steady - 1.4) / 1.4).abs() < 0.10,
             "{mode} at 1.4 m/s, high-speed parameters: {steady:.3} m/s over {hops} hops"
         );
     }

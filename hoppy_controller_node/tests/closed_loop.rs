@@ -73,18 +73,6 @@ fn at_1_4_m_per_s_it_saturates_gracefully() {
     }
 }
 
-/// The specification's 1.4 m/s target. Fails: the measured limit is about 1.07 m/s with the
-/// defaults, 1.22 m/s with `config/high_speed.yaml` (README, "Limitations"). Kept to be run by hand: `cargo test --release -p hoppy_controller_node
-/// --test closed_loop -- --ignored`.
-#[test]
-#[ignore = "1.4 m/s exceeds the measured top speed (about 1.07 m/s with the defaults)"]
-fn tracks_1_4_m_per_s_in_both_modes() {
-    for mode in modes() {
-        let r = simulate(&RunConfig::new(mode, 1.4));
-        assert_tracks(&r, 1.4, SETTLE, 0.10, &format!("{mode:?} at 1.4 m/s"));
-    }
-}
-
 /// The parameter file for fast running (`config/high_speed.yaml`), over the defaults.
 fn high_speed() -> hoppy_controller_node::HoppingParams {
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/config/high_speed.yaml");
@@ -94,37 +82,63 @@ fn high_speed() -> hoppy_controller_node::HoppingParams {
         .expect("valid parameters")
 }
 
-/// With `config/high_speed.yaml` the robot runs at about 1.22 m/s for a 1.4 m/s command in
-/// both modes (the defaults: 1.07), short of the 10 % band (1.26); it still tracks 0.6 and
-/// 1.0. (Its recovery from kicks at speed is not asserted: after a backward kick in reference
-/// mode its hip sinks below the floor first, see the README.)
+/// The specification's speeds with `config/high_speed.yaml`: 0.6, 1.0 and 1.4 m/s within
+/// 10 % in both modes, from rest, over the hops after the settling time of a 12 s run.
 #[test]
-fn with_the_high_speed_parameters_it_runs_faster_and_steadily() {
+fn with_the_high_speed_parameters_it_tracks_0_6_1_0_and_1_4_m_per_s_in_both_modes() {
     for mode in modes() {
-        let mut cfg = RunConfig::new(mode, 1.4);
-        cfg.params = high_speed();
-        cfg.params.speed_command = 1.4;
-        cfg.duration = 10.0;
-        let r = simulate(&cfg);
-        assert!(r.error.is_none(), "{mode:?}: {:?}", r.error);
-        let (mean, n) = r.mean_speed_after(SETTLE);
-        assert!(
-            n >= 20 && mean > 1.2,
-            "{mode:?}: {mean:.3} m/s over {n} hops"
-        );
-        assert!(r.min_apex_after(SETTLE) > 0.165, "{mode:?}");
-        let defaults = simulate(&RunConfig::new(mode, 1.4))
-            .mean_speed_after(SETTLE)
-            .0;
-        assert!(
-            mean > defaults + 0.1,
-            "{mode:?}: {mean:.3} against {defaults:.3}"
-        );
-        for v in [0.6, 1.0] {
-            let mut slow = cfg.clone();
-            slow.params.speed_command = v;
-            assert_tracks(&simulate(&slow), v, SETTLE, 0.10, &format!("{mode:?} {v}"));
+        for v in [0.6, 1.0, 1.4] {
+            let mut cfg = RunConfig::new(mode, v);
+            cfg.params = high_speed();
+            cfg.params.speed_command = v;
+            cfg.duration = 12.0;
+            let r = simulate(&cfg);
+            assert_tracks(
+                &r,
+                v,
+                SETTLE,
+                0.10,
+                &format!("{mode:?} at {v} m/s, high speed"),
+            );
+            assert!(
+                r.worst_hop_error_last(10, v) < 0.2,
+                "{mode:?} at {v}: not steady"
+            );
         }
+    }
+}
+
+/// The 1.4 m/s gait of `config/high_speed.yaml` is not on a cliff: with the horizontal peak
+/// limit 10 % lower or higher, and with its values rounded to three digits, it still tracks.
+/// (The defaults' 1.4 m/s run saturates at about 1.07 m/s: the test above.)
+#[test]
+fn the_high_speed_gait_is_not_on_a_cliff() {
+    for mode in modes() {
+        let mut base = RunConfig::new(mode, 1.4);
+        base.params = high_speed();
+        base.params.speed_command = 1.4;
+        base.duration = 12.0;
+        for factor in [0.9, 1.1] {
+            let mut cfg = base.clone();
+            cfg.params.horizontal_peak_limit *= factor;
+            let r = simulate(&cfg);
+            assert_tracks(
+                &r,
+                1.4,
+                SETTLE,
+                0.10,
+                &format!("{mode:?}, peak limit x{factor}"),
+            );
+        }
+        let mut cfg = base.clone();
+        cfg.params = common::battery::rounded(&cfg.params);
+        assert_tracks(
+            &simulate(&cfg),
+            1.4,
+            SETTLE,
+            0.10,
+            &format!("{mode:?}, rounded"),
+        );
     }
 }
 
