@@ -500,8 +500,8 @@ fn after_the_first_measured_hop(p: &HoppingParams) -> ControllerOutput {
 
 #[test]
 fn a_hop_far_slower_than_the_reference_restarts_the_ramp_from_its_speed() {
-    // The reference is at the 2.5 m/s command (fast ramp); the gantry says the robot makes
-    // much less.
+    // The reference ramps at 2 m/s^2 towards a 2.5 m/s command; the gantry says the robot
+    // makes much less.
     let p = HoppingParams {
         speed_command: 2.5,
         speed_ramp: 2.0,
