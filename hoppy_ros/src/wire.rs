@@ -33,8 +33,9 @@ pub(crate) fn announce_service_hash<S: RosService>() {
 /// reader and writer of its Context, and the `/parameter_events` writer of every node. Called
 /// before the Context is made, so that they announce them too.
 pub(crate) fn announce_graph_hashes() {
+    // Keyed by ros2-client's own name for its endpoints' type, so the two cannot differ.
     announce(
-        "rmw_dds_common::msg::dds_::ParticipantEntitiesInfo_",
+        ros2_client::builtin_topics::ros_discovery::TYPE_NAME,
         hoppy_msgs::type_description::type_hash("rmw_dds_common/msg/ParticipantEntitiesInfo"),
     );
     announce_type_hash::<hoppy_msgs::rcl_interfaces::ParameterEvent>();
