@@ -21,6 +21,7 @@ mod common;
 
 use std::sync::{Arc, Mutex};
 
+use common::battery::Kind;
 use hoppy_controller_node::hopping::LIMITS;
 use hoppy_controller_node::HoppingParams;
 use hoppy_sim_node::sensors::SplitMix64;
@@ -65,7 +66,7 @@ const SEARCHED: &[(&str, f64)] = &[
 /// The hip came within 3 cm of the ground: the body would be on it (contact is at the toe
 /// only in the simulator, so it would sink through and could get up again).
 fn below(r: &common::RunReport) -> bool {
-    r.min_hip < 0.03
+    r.min_hip < common::FLOOR
 }
 
 /// The score of `--battery`, with the tracking cases' errors.
@@ -75,13 +76,13 @@ fn battery_score(params: &HoppingParams, top: f64) -> (f64, Vec<f64>) {
     let mut tracking = Vec::new();
     for case in common::battery::cases(params, top, 0.0) {
         let o = common::battery::run(&case);
-        if case.disturbance {
-            missed += usize::from(!o.ok);
-        } else {
-            core = core.max(o.error);
-        }
-        if case.name.ends_with(" m/s") {
-            tracking.push(o.error);
+        match case.kind {
+            Kind::Disturbance => missed += usize::from(!o.ok),
+            Kind::Tracking => {
+                core = core.max(o.error);
+                tracking.push(o.error);
+            }
+            Kind::Variant => core = core.max(o.error),
         }
         // Already worse than any useful set: skip the rest.
         if core >= 10.0 {
@@ -108,7 +109,11 @@ fn score(params: &HoppingParams, speeds: &[f64], time: f64, robust: bool) -> (f6
             let r = common::simulate(&cfg);
             let (mean, n) = r.mean_speed_after(5.0);
             means.push(mean);
-            let s = if r.error.is_some() || n < 5 || r.min_apex_after(5.0) < 0.165 || below(&r) {
+            let s = if r.error.is_some()
+                || n < 5
+                || r.min_apex_after(5.0) < common::MIN_APEX
+                || below(&r)
+            {
                 10.0
             } else {
                 ((mean - v) / v).abs() + 0.25 * r.worst_hop_error_last(10, v)

@@ -9,7 +9,7 @@
 
 mod common;
 
-use common::{simulate, RunConfig, RunReport};
+use common::{simulate, RunConfig, RunReport, FLOOR, MIN_APEX};
 use hoppy_sim_node::{FidelityMode, Kick};
 
 /// Settling time before the speed is judged (s): the reference ramps at 1 m/s^2 from rest.
@@ -31,7 +31,10 @@ fn assert_tracks(r: &RunReport, v: f64, after: f64, tol: f64, what: &str) {
     );
     // Still hopping, not standing or fallen: the hip clears its standing height in every hop.
     let apex = r.min_apex_after(after);
-    assert!(apex > 0.165, "{what}: apex hip height fell to {apex:.3} m");
+    assert!(
+        apex > MIN_APEX,
+        "{what}: apex hip height fell to {apex:.3} m"
+    );
     // And it never got there through the floor: contact is modelled at the toe only, so a
     // hip below the ground would be a recovery the real robot cannot make.
     assert!(
@@ -40,9 +43,6 @@ fn assert_tracks(r: &RunReport, v: f64, after: f64, tol: f64, what: &str) {
         r.min_hip
     );
 }
-
-/// Lowest hip axis height a run may reach (m): below it the body would be on the ground.
-const FLOOR: f64 = 0.03;
 
 #[test]
 fn tracks_0_6_and_1_0_m_per_s_in_both_modes() {

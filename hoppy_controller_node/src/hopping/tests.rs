@@ -407,24 +407,32 @@ fn stance_without_gantry_estimates_speed_from_the_foot_under_the_hip() {
     );
 }
 
+/// Feeds `sample(k, contact)` for `k` in `from..to`; the last output.
+fn feed(c: &mut HoppingController, from: u64, to: u64, contact: bool) -> ControllerOutput {
+    (from..to)
+        .map(|k| c.process(&sample(k, contact)).expect("sample"))
+        .last()
+        .expect("at least one sample")
+}
+
+/// Two hops from rest (`sample`'s gantry motion) after 100 ms flights, the stances ending on
+/// their 100 ms timer: the output at the end of hop 2, the first with a speed estimate.
+fn through_the_first_measured_hop(c: &mut HoppingController) -> ControllerOutput {
+    feed(c, 0, 100, false);
+    feed(c, 100, 201, true);
+    feed(c, 201, 300, false);
+    feed(c, 300, 401, true)
+}
+
 /// Three hops from rest (`sample`'s gantry motion): two after 100 ms flights, then one after
 /// a 35 ms flight (longer than `min_flight_time`, shorter than `regulator_min_flight`); the
 /// stances end on their 100 ms timer. The horizontal peaks after hops 2 and 3.
 fn peaks_after_a_short_flight(p: &HoppingParams) -> (f64, f64) {
     let mut c = controller(p.clone());
-    let mut feed = |from: u64, to: u64, contact: bool| {
-        (from..to)
-            .map(|k| c.process(&sample(k, contact)).expect("sample"))
-            .last()
-            .expect("at least one sample")
-    };
-    feed(0, 100, false);
-    feed(100, 201, true);
-    feed(201, 300, false);
-    let hop2 = feed(300, 401, true);
+    let hop2 = through_the_first_measured_hop(&mut c);
     assert_eq!(hop2.hops, 2);
-    feed(401, 436, false);
-    let hop3 = feed(436, 537, true);
+    feed(&mut c, 401, 436, false);
+    let hop3 = feed(&mut c, 436, 537, true);
     assert_eq!(hop3.hops, 3);
     (hop2.horizontal_peak, hop3.horizontal_peak)
 }
@@ -480,22 +488,9 @@ fn a_straight_leg_in_flight_is_bent_at_the_knee() {
     assert!((on - off) >= p.unfold_stiffness * p.q_stance[1] - 1e-9);
 }
 
-/// Hops 1 and 2 of `peaks_after_a_short_flight`'s pattern (gantry speed from `sample`): the
-/// controller's output at the end of hop 2, the first one with a speed estimate.
+/// A fresh controller's output at the end of hop 2 (`through_the_first_measured_hop`).
 fn after_the_first_measured_hop(p: &HoppingParams) -> ControllerOutput {
-    let mut c = controller(p.clone());
-    let mut last = None;
-    for (from, to, contact) in [
-        (0, 100, false),
-        (100, 201, true),
-        (201, 300, false),
-        (300, 401, true),
-    ] {
-        for k in from..to {
-            last = Some(c.process(&sample(k, contact)).expect("sample"));
-        }
-    }
-    last.expect("samples")
+    through_the_first_measured_hop(&mut controller(p.clone()))
 }
 
 #[test]

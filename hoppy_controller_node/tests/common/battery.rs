@@ -9,11 +9,10 @@ use hoppy_controller_node::hopping::LIMITS;
 use hoppy_controller_node::HoppingParams;
 use hoppy_sim_node::{FidelityMode, Kick};
 
-use super::{simulate, RunConfig, RunReport};
+use super::{simulate, RunConfig, RunReport, FLOOR, MIN_APEX};
 
 const SETTLE: f64 = 5.0;
 const DURATION: f64 = 12.0;
-const FLOOR: f64 = 0.03;
 
 /// A variant of the top-speed run: its name and what it changes.
 type Variant = (&'static str, fn(&mut RunConfig));
@@ -25,8 +24,18 @@ pub struct Case {
     /// The speed is judged over the hops after this time.
     pub after: f64,
     pub speed: f64,
-    /// A disturbance to recover from (kick, dropout), not a variant that must keep tracking.
-    pub disturbance: bool,
+    pub kind: Kind,
+}
+
+/// What a case is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Tracking a speed from rest.
+    Tracking,
+    /// A variant of the top-speed run that must keep tracking (not on a cliff).
+    Variant,
+    /// A disturbance to recover from (kick, dropout).
+    Disturbance,
 }
 
 /// How a case went.
@@ -47,7 +56,7 @@ pub fn run(case: &Case) -> Outcome {
 fn judge(case: &Case, r: &RunReport) -> Outcome {
     let (mean, n) = r.mean_speed_after(case.after);
     let apex = r.min_apex_after(case.after);
-    let hopping = r.error.is_none() && n >= 8 && apex > 0.165 && r.min_hip > FLOOR;
+    let hopping = r.error.is_none() && n >= 8 && apex > MIN_APEX && r.min_hip > FLOOR;
     let error = if hopping {
         ((mean - case.speed) / case.speed).abs()
     } else {
@@ -105,7 +114,7 @@ pub fn cases(params: &HoppingParams, top: f64, offset: f64) -> Vec<Case> {
                 cfg: base(v),
                 after: SETTLE,
                 speed: v,
-                disturbance: false,
+                kind: Kind::Tracking,
             });
         }
         let kicks: [(&str, f64, [f64; 3]); 4] = [
@@ -125,7 +134,7 @@ pub fn cases(params: &HoppingParams, top: f64, offset: f64) -> Vec<Case> {
                     cfg,
                     after: t + 3.0,
                     speed: top,
-                    disturbance: true,
+                    kind: Kind::Disturbance,
                 });
             }
         }
@@ -145,7 +154,7 @@ pub fn cases(params: &HoppingParams, top: f64, offset: f64) -> Vec<Case> {
                 cfg,
                 after: SETTLE,
                 speed: top,
-                disturbance: false,
+                kind: Kind::Variant,
             });
         }
         let mut cfg = base(top);
@@ -155,7 +164,7 @@ pub fn cases(params: &HoppingParams, top: f64, offset: f64) -> Vec<Case> {
             cfg,
             after: 8.0 + offset,
             speed: top,
-            disturbance: true,
+            kind: Kind::Disturbance,
         });
     }
     out

@@ -5,6 +5,13 @@
 
 pub mod battery;
 
+/// Lowest hip axis height a run may reach (m): below it the body would be on the ground
+/// (contact is modelled at the toe only in reference mode, so it could sink through).
+pub const FLOOR: f64 = 0.03;
+
+/// Lowest apex hip height of a hop that still counts as hopping (m): above standing height.
+pub const MIN_APEX: f64 = 0.165;
+
 use std::sync::Arc;
 
 use hoppy_controller_node::{ControlPhase, ControllerInput, HoppingController, HoppingParams};
