@@ -59,6 +59,9 @@ enum Cmd {
         /// The DDS event loop polls this many microseconds after each event before blocking.
         #[arg(long, default_value_t = 0)]
         event_loop_spin_us: u64,
+        /// Each publish ends by yielding the CPU (`Publisher::set_yield_after_publish`).
+        #[arg(long)]
+        yield_after_publish: bool,
     },
     /// Raw UDP ping.
     UdpPing(PingArgs),
@@ -97,6 +100,10 @@ struct PingArgs {
     /// (both ends: the bench passes it to its pong).
     #[arg(long, default_value_t = 0)]
     event_loop_spin_us: u64,
+    /// Each publish ends by yielding the CPU (`Publisher::set_yield_after_publish`; both
+    /// ends: the bench passes it to its pong).
+    #[arg(long)]
+    yield_after_publish: bool,
 }
 
 fn profile(best_effort: bool) -> hoppy_ros::QosProfile {
@@ -262,6 +269,7 @@ fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
     let mut node = NodeBuilder::new("hoppy_ping").logging(false).build()?;
     node.set_event_loop_spin(Duration::from_micros(a.event_loop_spin_us));
     let ping = node.publisher::<JointState>("/ping", profile(a.best_effort))?;
+    ping.set_yield_after_publish(a.yield_after_publish);
     let pong = node.subscription::<JointState>("/pong", profile(a.best_effort))?;
     pong.set_spin(Duration::from_micros(a.spin_us));
     let pong = Replies::new(pong, a.listener);
@@ -397,12 +405,14 @@ fn dds_pong(
     spin_us: u64,
     listener: bool,
     event_loop_spin: Duration,
+    yield_after_publish: bool,
 ) -> anyhow::Result<()> {
     let mut node = NodeBuilder::new("hoppy_pong").logging(false).build()?;
     node.set_event_loop_spin(event_loop_spin);
     let ping = node.subscription::<JointState>("/ping", profile(best_effort))?;
     ping.set_spin(Duration::from_micros(spin_us));
     let pong = std::sync::Arc::new(node.publisher::<JointState>("/pong", profile(best_effort))?);
+    pong.set_yield_after_publish(yield_after_publish);
     let failed = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     // Listening, the answers leave from the event loop's thread and this one only watches.
     let (waiting, _listener) = if listener {
@@ -635,6 +645,9 @@ fn pong_flags(a: &PingArgs) -> Vec<String> {
     if a.event_loop_spin_us > 0 {
         f.push(format!("--event-loop-spin-us={}", a.event_loop_spin_us));
     }
+    if a.yield_after_publish {
+        f.push("--yield-after-publish".into());
+    }
     f
 }
 
@@ -844,9 +857,30 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                     s.p99
                 )
             };
+            // The same, each publish ending with a yield of the CPU: the answering side runs
+            // as soon as the datagram is out, as in the raw UDP pair, instead of after the
+            // rest of the sender's round.
+            let yielding = PingArgs {
+                yield_after_publish: true,
+                ..event_loops_polling.clone()
+            };
+            let ours_yielding = pair_on_cpu(&me, &yielding, ("pong", "ping"), cpu, false)?;
+            row(
+                &mut rows,
+                format!(
+                    "hoppy_ros <-> hoppy_ros, both on CPU {cpu}, listeners, event loops polling \
+                     {POLLING_SPIN_US} us, yield after publish"
+                ),
+                "hoppy_ros-one-cpu-listeners-polling-yield",
+                &ours_yielding,
+            );
             polling_ratios = vec![
                 ratio("both polling", &ours_polling),
                 ratio("listeners with polling event loops", &ours_ev_polling),
+                ratio(
+                    "listeners with polling event loops, yield after publish",
+                    &ours_yielding,
+                ),
             ];
             Some((udp, ours, batch, listening))
         }
@@ -951,12 +985,14 @@ fn main() -> anyhow::Result<()> {
             spin_us,
             listener,
             event_loop_spin_us,
+            yield_after_publish,
         } => dds_pong(
             duration,
             best_effort,
             spin_us,
             listener,
             Duration::from_micros(event_loop_spin_us),
+            yield_after_publish,
         ),
         Cmd::UdpPing(a) => {
             println!("{}", udp_ping(&a)?.line("udp"));

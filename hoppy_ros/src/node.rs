@@ -304,6 +304,7 @@ pub struct Publisher<T: RosMessage> {
     topic: String,
     sent: AtomicU64,
     failed: AtomicU64,
+    yield_after: AtomicBool,
 }
 
 impl<T: RosMessage> Publisher<T> {
@@ -312,6 +313,9 @@ impl<T: RosMessage> Publisher<T> {
         match self.inner.publish(msg) {
             Ok(()) => {
                 self.sent.fetch_add(1, Ordering::Relaxed);
+                if self.yield_after.load(Ordering::Relaxed) {
+                    std::thread::yield_now();
+                }
                 Ok(())
             }
             Err(e) => {
@@ -322,6 +326,16 @@ impl<T: RosMessage> Publisher<T> {
                 })
             }
         }
+    }
+
+    /// With `true`, each successful [`Self::publish`] ends by yielding the CPU
+    /// (`sched_yield`). For a process that polls on the same CPU as the subscriber that answers
+    /// (the ping-pong bench's fastest pair): the subscriber runs as soon as the datagram is
+    /// sent, instead of after the rest of this thread's round (the listener's return, the
+    /// event loop's bookkeeping), which a raw UDP pair does not have. A thread with the CPU to
+    /// itself pays one syscall. Off by default; the nodes do not use it.
+    pub fn set_yield_after_publish(&self, on: bool) {
+        self.yield_after.store(on, Ordering::Relaxed);
     }
 
     /// Waits up to `timeout` until every matched reliable subscriber has acknowledged every
@@ -654,6 +668,7 @@ impl Node {
             topic: name.to_string(),
             sent: AtomicU64::new(0),
             failed: AtomicU64::new(0),
+            yield_after: AtomicBool::new(false),
         })
     }
 
