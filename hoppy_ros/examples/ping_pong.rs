@@ -296,9 +296,11 @@ fn dds_ping(a: &PingArgs) -> anyhow::Result<Stats> {
         if seq as usize == a.warmup {
             cpu_before = thread_cpu_ticks();
         }
+        // The message is built before the clock starts, as the raw UDP ping's payload is:
+        // both round trips run from the send call.
+        let msg = joint_state(seq);
         let t0 = Instant::now();
         let w0 = wall_ns_mod();
-        let msg = joint_state(seq);
         let p0 = Instant::now();
         ping.publish(msg)?;
         publish_call.push(p0.elapsed().as_secs_f64() * 1e6);
