@@ -101,7 +101,8 @@ struct PingArgs {
     #[arg(long, default_value_t = 0)]
     event_loop_spin_us: u64,
     /// Each publish ends by yielding the CPU (`Publisher::set_yield_after_publish`; both
-    /// ends: the bench passes it to its pong).
+    /// ends: the bench passes it to its pong). The ping's `publish_call` time then includes
+    /// the pong's turn on a shared CPU.
     #[arg(long)]
     yield_after_publish: bool,
 }
@@ -848,23 +849,12 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                 "hoppy_ros-one-cpu-listeners-polling",
                 &ours_ev_polling,
             );
-            // Like for like: each polling pair against the raw UDP pair that polls too.
-            let ratio = |what: &str, s: &Stats| {
-                format!(
-                    "RATIO one CPU, {what}: hoppy_ros p50 {:.2}x the polling raw UDP, {:.2}x \
-                     the blocking one on that CPU, {:.2}x the free raw UDP; p99 {:.0} us",
-                    s.p50 / udp_polling.p50,
-                    s.p50 / udp.p50,
-                    s.p50 / free_udp_p50,
-                    s.p99
-                )
-            };
             // The same, each publish ending with a yield of the CPU: the answering side runs
             // as soon as the datagram is out, as in the raw UDP pair, instead of after the
             // rest of the sender's round.
             let yielding = PingArgs {
                 yield_after_publish: true,
-                ..event_loops_polling.clone()
+                ..event_loops_polling
             };
             let ours_yielding = pair_on_cpu(&me, &yielding, ("pong", "ping"), cpu, false)?;
             row(
@@ -876,6 +866,17 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                 "hoppy_ros-one-cpu-listeners-polling-yield",
                 &ours_yielding,
             );
+            // Like for like: each polling pair against the raw UDP pair that polls too.
+            let ratio = |what: &str, s: &Stats| {
+                format!(
+                    "RATIO one CPU, {what}: hoppy_ros p50 {:.2}x the polling raw UDP, {:.2}x \
+                     the blocking one on that CPU, {:.2}x the free raw UDP; p99 {:.0} us",
+                    s.p50 / udp_polling.p50,
+                    s.p50 / udp.p50,
+                    s.p50 / free_udp_p50,
+                    s.p99
+                )
+            };
             polling_ratios = vec![
                 ratio("both polling", &ours_polling),
                 ratio("listeners with polling event loops", &ours_ev_polling),
