@@ -19,6 +19,7 @@ ETH_P_ALL = 0x0003
 
 ACKNACK = 0x06
 HEARTBEAT = 0x07
+INFO_TS = 0x09
 DATA = 0x15
 
 HEARTBEAT_FINAL = 0x02
@@ -69,6 +70,26 @@ class Submessage:
     def writer_sn(self):
         assert self.kind == DATA
         return self._sn(12)
+
+    @property
+    def reader_id(self):
+        off = {HEARTBEAT: 0, ACKNACK: 0, DATA: 4}[self.kind]
+        return self.body[off : off + 4]
+
+    @property
+    def first_sn(self):
+        assert self.kind == HEARTBEAT
+        return self._sn(8)
+
+    @property
+    def count(self):
+        assert self.kind == HEARTBEAT
+        return self._i32(24)
+
+    @property
+    def octets_to_inline_qos(self):
+        assert self.kind == DATA
+        return struct.unpack_from("<H" if self.little else ">H", self.body, 2)[0]
 
 
 @dataclass

@@ -48,17 +48,30 @@ def test_a_reliable_stream_asks_for_an_acknack_every_16th_sample(dp):
     theirs = [d for d in cap.datagrams if d.vendor != RUSTDDS_VENDOR]
     # Per writer of ours: each DATA with the HEARTBEAT piggybacked in the same datagram.
     piggybacked = collections.defaultdict(list)  # writer id -> [(sn, final)]
+    counts = collections.defaultdict(list)  # writer id -> [heartbeat count]
     for d in ours:
         data = [s for s in d.submessages if s.kind == w.DATA]
         hbs = [s for s in d.submessages if s.kind == w.HEARTBEAT]
         if len(data) == 1 and len(hbs) == 1:
             assert hbs[0].writer_id == data[0].writer_id
             assert hbs[0].last_sn == data[0].writer_sn, "the heartbeat names the sample it rides on"
+            # The whole datagram as our writers build it (the direct send writes these bytes
+            # field by field): source timestamp, DATA to every reader without inline QoS,
+            # then the HEARTBEAT.
+            assert [s.kind for s in d.submessages] == [w.INFO_TS, w.DATA, w.HEARTBEAT]
+            assert len(d.submessages[0].body) == 8, "INFO_TS carries a timestamp"
+            assert data[0].flags & 0x02 == 0 and data[0].octets_to_inline_qos == 16
+            assert data[0].reader_id == hbs[0].reader_id == b"\0\0\0\0"
+            assert len(data[0].body) % 4 == 0
+            assert 1 <= hbs[0].first_sn <= hbs[0].last_sn
             piggybacked[data[0].writer_id].append((data[0].writer_sn, hbs[0].final))
+            counts[data[0].writer_id].append(hbs[0].count)
     streams = {wid: v for wid, v in piggybacked.items() if len(v) >= 500}
     # /joint_states: the one topic with a matched reader (a writer sends to its readers only).
     assert len(streams) == 1, f"one 1 kHz stream, got {len(streams)}"
     for wid, samples in streams.items():
+        c = counts[wid]
+        assert all(b > a for a, b in zip(c, c[1:])), "heartbeat counts increase"
         asking = [sn for sn, final in samples if not final]
         assert asking, "some heartbeats still ask for an acknowledgement"
         assert all(sn % 16 == 0 for sn in asking), f"only every 16th asks: {asking[:10]}"
