@@ -310,12 +310,20 @@ pub struct Publisher<T: RosMessage> {
 impl<T: RosMessage> Publisher<T> {
     /// Publishes `msg`. Errors (e.g. a full reliable send window) are counted and returned.
     pub fn publish(&self, msg: T) -> Result<()> {
-        match self.inner.publish(msg) {
+        let yield_after = self.yield_after.load(Ordering::Relaxed);
+        if yield_after {
+            // A direct send yields right after its sendto (RustDDS patch 25), before the
+            // message is dropped and the calls return.
+            rustdds::arm_yield_after_direct_send();
+        }
+        let published = self.inner.publish(msg);
+        // Still armed: the sample did not leave through a direct send; yield here.
+        if yield_after && rustdds::disarm_yield_after_direct_send() && published.is_ok() {
+            std::thread::yield_now();
+        }
+        match published {
             Ok(()) => {
                 self.sent.fetch_add(1, Ordering::Relaxed);
-                if self.yield_after.load(Ordering::Relaxed) {
-                    std::thread::yield_now();
-                }
                 Ok(())
             }
             Err(e) => {
@@ -332,8 +340,10 @@ impl<T: RosMessage> Publisher<T> {
     /// (`sched_yield`). For a process that polls on the same CPU as the subscriber that answers
     /// (the ping-pong bench's fastest pair): the subscriber runs as soon as the datagram is
     /// sent, instead of after the rest of this thread's round (the listener's return, the
-    /// event loop's bookkeeping), which a raw UDP pair does not have. A thread with the CPU to
-    /// itself pays one syscall. Off by default; the nodes do not use it.
+    /// event loop's bookkeeping), which a raw UDP pair does not have. A sample sent straight
+    /// from this thread (RustDDS's direct send) yields right after its `sendto`, before the
+    /// message is dropped; one sent through the event loop yields when `publish` returns. A
+    /// thread with the CPU to itself pays one syscall. Off by default; the nodes do not use it.
     pub fn set_yield_after_publish(&self, on: bool) {
         self.yield_after.store(on, Ordering::Relaxed);
     }
