@@ -1,7 +1,8 @@
 //! Round-trip latency bench: a 1 kHz ping-pong of a 4-joint `JointState` between two of our
 //! processes (blocking, both polling, and both on one CPU, also as SCHED_BATCH), next to a
 //! raw UDP ping-pong (also on one CPU), Cyclone DDS's own `ddsperf` and our node against a
-//! Python cyclonedds pong, all measured in the same run. Run inside the network namespace:
+//! Python cyclonedds pong, all measured in the same run, then the fastest pair in rounds
+//! alternating with a polling raw UDP pair. Run inside the network namespace:
 //!
 //! ```sh
 //! scripts/netns target/release/examples/ping_pong bench --count 5000
@@ -717,6 +718,9 @@ fn row(rows: &mut Vec<(String, Stats)>, label: impl Into<String>, tag: &str, s: 
     rows.push((label.into(), s.clone()));
 }
 
+/// Rounds of the bench's alternating comparison (odd, so the median is one of them).
+const ALTERNATING_ROUNDS: usize = 5;
+
 fn bench(a: &PingArgs) -> anyhow::Result<()> {
     let me = std::env::current_exe()?;
     if let Ok(load) = std::fs::read_to_string("/proc/loadavg") {
@@ -885,6 +889,40 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                     &ours_yielding,
                 ),
             ];
+            // The rows above run minutes apart, and the host's speed drifts meanwhile. The
+            // fastest comparison again in short alternating rounds (raw UDP polling, then the
+            // yielding pair), so that drift hits both: each round's p50 ratio, and their median.
+            let per_round = |s: &PingArgs| PingArgs {
+                count: (a.count / ALTERNATING_ROUNDS).max(100),
+                ..s.clone()
+            };
+            let mut round_ratios = Vec::new();
+            for _ in 0..ALTERNATING_ROUNDS {
+                let u = pair_on_cpu(
+                    &me,
+                    &per_round(&spinning),
+                    ("udp-pong", "udp-ping"),
+                    cpu,
+                    false,
+                )?;
+                let o = pair_on_cpu(&me, &per_round(&yielding), ("pong", "ping"), cpu, false)?;
+                println!(
+                    "ROUND udp p50={:.1} hoppy_ros-yield p50={:.1} ratio={:.2}",
+                    u.p50,
+                    o.p50,
+                    o.p50 / u.p50
+                );
+                round_ratios.push(o.p50 / u.p50);
+            }
+            round_ratios.sort_by(f64::total_cmp);
+            let listed: Vec<String> = round_ratios.iter().map(|r| format!("{r:.2}")).collect();
+            polling_ratios.push(format!(
+                "RATIO one CPU, yield after publish, {ALTERNATING_ROUNDS} alternating rounds of \
+                 {} pings against the polling raw UDP pair: p50 ratios {}, median {:.2}x",
+                per_round(&yielding).count,
+                listed.join(" "),
+                round_ratios[round_ratios.len() / 2]
+            ));
             Some((udp, ours, batch, listening))
         }
         None => {
