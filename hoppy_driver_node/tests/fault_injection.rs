@@ -17,6 +17,39 @@ fn drive(rig: &mut Rig, ms: u64) {
     rig.run_ms(ms, |l, now| l.core_mut().set_command(now, [2.0, -2.0]));
 }
 
+/// Ready, then driving [2, -2] for 80 ms: the fake MCU must output it. A stall of the host
+/// longer than the sensor timeout (20 ms) while driving drops the link and zeroes the
+/// outputs, as it must (seen once in CI on the loaded 2-core VM); the setup then starts
+/// again, up to three times, as `Rig::ready` does for its handshake.
+fn make_live(rig: &mut Rig, name: &str) {
+    for attempt in 1..=3 {
+        if attempt > 1 {
+            // `ready` calibrates, which a driver refuses while enabled.
+            let now = rig.now();
+            rig.link
+                .core_mut()
+                .set_enable(now, false)
+                .expect("disabling is always accepted");
+        }
+        rig.ready();
+        drive(rig, 80);
+        if rig.mcu.stats().outputs == [2.0, -2.0] {
+            return;
+        }
+        if attempt < 3 {
+            eprintln!(
+                "{name}: not live after the setup (link {:?}); again",
+                rig.link.core().link()
+            );
+        }
+    }
+    assert_eq!(
+        rig.mcu.stats().outputs,
+        [2.0, -2.0],
+        "{name}: not live before the fault"
+    );
+}
+
 #[test]
 fn injected_faults_are_all_detected() {
     // Generous timeouts: this test is about counting, not about stall detection, and a
@@ -199,13 +232,7 @@ fn zero_volts_within_the_timeout_after_each_kind_of_fault() {
     let mut report = Vec::new();
     for (name, fault, host, bound_us, keep_driving) in cases {
         let mut rig = Rig::new("zero");
-        rig.ready();
-        drive(&mut rig, 80);
-        assert_eq!(
-            rig.mcu.stats().outputs,
-            [2.0, -2.0],
-            "{name}: not live before the fault"
-        );
+        make_live(&mut rig, name);
         match (fault, host) {
             (Some(f), _) => rig.mcu.inject(f),
             (None, Some(h)) => {
