@@ -17,10 +17,11 @@ fn drive(rig: &mut Rig, ms: u64) {
     rig.run_ms(ms, |l, now| l.core_mut().set_command(now, [2.0, -2.0]));
 }
 
-/// Ready, then driving [2, -2] for 80 ms: the fake MCU must output it. A stall of the host
-/// longer than the sensor timeout (20 ms) while driving drops the link and zeroes the
-/// outputs, as it must (seen once in CI on the loaded 2-core VM); the setup then starts
-/// again, up to three times, as `Rig::ready` does for its handshake.
+/// Ready, then driving [2, -2] for 80 ms: the fake MCU must output it. Once in CI on the
+/// loaded 2-core VM the outputs were still zero after that (cause not established; a stall
+/// of the host longer than the sensor timeout, 20 ms, drops the link and zeroes them, as it
+/// must). The setup then starts again, up to three times, as `Rig::ready` does for its
+/// handshake.
 fn make_live(rig: &mut Rig, name: &str) {
     for attempt in 1..=3 {
         if attempt > 1 {
