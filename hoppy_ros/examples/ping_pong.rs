@@ -892,34 +892,29 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
             // The rows above run minutes apart, and the host's speed drifts meanwhile. The
             // fastest comparison again in short alternating rounds (raw UDP polling, then the
             // yielding pair), so that drift hits both: each round's p50 ratio, and their median.
+            let round_count = (a.count / ALTERNATING_ROUNDS).max(100);
             let per_round = |s: &PingArgs| PingArgs {
-                count: (a.count / ALTERNATING_ROUNDS).max(100),
+                count: round_count,
                 ..s.clone()
             };
+            let (udp_round, ours_round) = (per_round(&spinning), per_round(&yielding));
             let mut round_ratios = Vec::new();
             for _ in 0..ALTERNATING_ROUNDS {
-                let u = pair_on_cpu(
-                    &me,
-                    &per_round(&spinning),
-                    ("udp-pong", "udp-ping"),
-                    cpu,
-                    false,
-                )?;
-                let o = pair_on_cpu(&me, &per_round(&yielding), ("pong", "ping"), cpu, false)?;
+                let u = pair_on_cpu(&me, &udp_round, ("udp-pong", "udp-ping"), cpu, false)?;
+                let o = pair_on_cpu(&me, &ours_round, ("pong", "ping"), cpu, false)?;
+                let ratio = o.p50 / u.p50;
                 println!(
-                    "ROUND udp p50={:.1} hoppy_ros-yield p50={:.1} ratio={:.2}",
-                    u.p50,
-                    o.p50,
-                    o.p50 / u.p50
+                    "ROUND udp p50={:.1} hoppy_ros-yield p50={:.1} ratio={ratio:.2}",
+                    u.p50, o.p50
                 );
-                round_ratios.push(o.p50 / u.p50);
+                round_ratios.push(ratio);
             }
             round_ratios.sort_by(f64::total_cmp);
             let listed: Vec<String> = round_ratios.iter().map(|r| format!("{r:.2}")).collect();
             polling_ratios.push(format!(
                 "RATIO one CPU, yield after publish, {ALTERNATING_ROUNDS} alternating rounds of \
                  {} pings against the polling raw UDP pair: p50 ratios {}, median {:.2}x",
-                per_round(&yielding).count,
+                round_count,
                 listed.join(" "),
                 round_ratios[round_ratios.len() / 2]
             ));

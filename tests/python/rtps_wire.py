@@ -51,9 +51,17 @@ class Submessage:
     # HEARTBEAT: readerId, writerId, firstSN, lastSN, count
     # DATA: extraFlags(2), octetsToInlineQos(2), readerId, writerId, writerSN
     # ACKNACK: readerId, writerId, readerSNState(bitmapBase, numBits, bitmap), count
+    # Where readerId starts; writerId follows it.
+    _READER_ID_AT = {HEARTBEAT: 0, ACKNACK: 0, DATA: 4}
+
+    @property
+    def reader_id(self):
+        off = self._READER_ID_AT[self.kind]
+        return self.body[off : off + 4]
+
     @property
     def writer_id(self):
-        off = {HEARTBEAT: 4, ACKNACK: 4, DATA: 8}[self.kind]
+        off = self._READER_ID_AT[self.kind] + 4
         return self.body[off : off + 4]
 
     @property
@@ -70,11 +78,6 @@ class Submessage:
     def writer_sn(self):
         assert self.kind == DATA
         return self._sn(12)
-
-    @property
-    def reader_id(self):
-        off = {HEARTBEAT: 0, ACKNACK: 0, DATA: 4}[self.kind]
-        return self.body[off : off + 4]
 
     @property
     def first_sn(self):
