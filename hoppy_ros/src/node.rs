@@ -154,6 +154,7 @@ impl NodeBuilder {
     /// Creates the DDS participant and the node, declares `use_sim_time`, starts the
     /// background thread that serves the parameter services and `/clock`.
     pub fn build(self) -> Result<Node> {
+        crate::cdr::register_fast_codecs();
         let env = match &self.env {
             Some(e) => e.clone(),
             None => RosEnv::from_env()?,

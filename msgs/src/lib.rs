@@ -1,6 +1,7 @@
 #![doc = include_str!("../README.md")]
 #![warn(missing_docs)]
 
+pub mod cdr;
 pub mod error;
 pub mod msg_spec;
 pub mod registry;
