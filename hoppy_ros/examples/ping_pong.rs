@@ -955,7 +955,9 @@ fn bench(a: &PingArgs) -> anyhow::Result<()> {
                 &s,
             );
         }
-        None => println!("SKIP ddsperf (install Debian cyclonedds-tools)"),
+        None => println!(
+            "SKIP ddsperf (not installed: scripts/setup --bench installs Debian cyclonedds-tools)"
+        ),
     }
 
     println!();
