@@ -13,16 +13,20 @@ use crate::error::{Result, RosError};
 /// The encapsulation header of plain little-endian CDR (`CDR_LE`).
 pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 
-/// Encodes `msg` as CDR little endian with its encapsulation header.
+/// Encodes `msg` as CDR little endian with its encapsulation header, as a DDS writer does
+/// (through RustDDS's encoder, so a type with a registered codec uses it: the same bytes).
 pub fn to_cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>> {
-    let body =
-        cdr_encoding::to_vec::<T, byteorder::LittleEndian>(msg).map_err(|e| RosError::Cdr {
-            type_name: std::any::type_name::<T>().to_string(),
-            reason: e.to_string(),
-        })?;
+    use rustdds::no_key::SerializerAdapter;
+    let body = <rustdds::CDRSerializerAdapter<T, byteorder::LittleEndian> as SerializerAdapter<
+        T,
+    >>::to_bytes(msg)
+    .map_err(|e| RosError::Cdr {
+        type_name: std::any::type_name::<T>().to_string(),
+        reason: e.to_string(),
+    })?;
     let mut out = Vec::with_capacity(CDR_LE_HEADER.len() + body.len());
     out.extend_from_slice(&CDR_LE_HEADER);
-    out.extend(body);
+    out.extend_from_slice(&body);
     Ok(out)
 }
 
