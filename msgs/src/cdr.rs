@@ -2,8 +2,8 @@
 //! rate: `sensor_msgs/JointState` and `hoppy_msgs/MotorVoltage`, both ways on every 1 kHz
 //! loop period.
 //!
-//! The serde path (`cdr-encoding`) spends ~1.2 k instructions encoding a 4-joint
-//! `JointState` and ~2.5 k decoding it (one call, alignment check and buffer write per
+//! The serde path (`cdr-encoding`, through RustDDS's adapter) spends ~1.7 k instructions
+//! encoding a 4-joint `JointState` and ~2.5 k decoding it (one call, alignment check and buffer write per
 //! number). These write and read the same bytes directly: the body (no encapsulation
 //! header), aligned from its first byte, as ROS 2 and the serde path lay it out. They give
 //! exactly the serde path's bytes and values, and fail where it fails
@@ -41,6 +41,13 @@ pub enum CdrError {
     },
 }
 
+/// The padding that brings offset `at` to a multiple of `align` (a power of two): CDR aligns
+/// each number to its size, counted from the body's first byte.
+#[inline]
+fn padding(at: usize, align: usize) -> usize {
+    at.wrapping_neg() & (align - 1)
+}
+
 /// Where an encoding goes: a buffer, or a counter that sizes the buffer first.
 pub trait CdrSink {
     /// Bytes written so far (CDR aligns relative to the body's start).
@@ -53,7 +60,7 @@ pub trait CdrSink {
     /// Pads to a multiple of `align` (a power of two).
     #[inline]
     fn align(&mut self, align: usize) {
-        let pad = self.position().wrapping_neg() & (align - 1);
+        let pad = padding(self.position(), align);
         if pad > 0 {
             self.zeros(pad);
         }
@@ -173,13 +180,13 @@ impl<'a> CdrReader<'a> {
 
     #[inline]
     fn align(&mut self, field: &'static str, align: usize) -> Result<(), CdrError> {
-        let pad = self.at.wrapping_neg() & (align - 1);
+        let pad = padding(self.at, align);
         self.take(field, pad).map(drop)
     }
 
     #[inline]
     fn four(&mut self, field: &'static str) -> Result<[u8; 4], CdrError> {
-        let pad = self.at.wrapping_neg() & 3;
+        let pad = padding(self.at, 4);
         let b = self.take(field, pad + 4)?;
         Ok([b[pad], b[pad + 1], b[pad + 2], b[pad + 3]])
     }
