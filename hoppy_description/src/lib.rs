@@ -10,6 +10,7 @@ pub mod filter;
 pub mod hoppy;
 pub mod motor;
 pub mod params;
+pub mod trig;
 pub mod urdf;
 
 pub use chain::{Chain, FrameId, Kinematics, Motion};

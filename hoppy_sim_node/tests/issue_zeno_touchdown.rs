@@ -42,15 +42,27 @@ fn a_toe_that_lands_again_and_again_ends_in_a_stance() {
     );
 }
 
+/// How far the sequence runs without the threshold depends on the state's last bits: with
+/// libm's `sin_cos` in the kernels it chattered to the engine's limit within the first
+/// period; with the kernels' own (`hoppy_description::trig`, 1e-16 apart) it bounces 7 times
+/// in 0.1 ms and then stays down. Either way it bounces more than with the threshold.
 #[test]
-fn without_the_separation_threshold_it_chatters() {
+fn without_the_separation_threshold_it_bounces_on() {
+    let (result, with_threshold) = run(SimParams::default(), 60);
+    result.expect("no chattering");
     let params = SimParams {
         separation_acceleration: 0.0,
         ..SimParams::default()
     };
-    let (result, _) = run(params, 1);
-    let err = result.expect_err("the Zeno sequence");
-    assert!(err.to_string().contains("chattering"), "{err}");
+    match run(params, 60) {
+        (Err(err), _) => assert!(err.to_string().contains("chattering"), "{err}"),
+        (Ok(()), state) => assert!(
+            state.touchdowns > with_threshold.touchdowns + 2,
+            "{} touchdowns without the threshold, {} with it",
+            state.touchdowns,
+            with_threshold.touchdowns
+        ),
+    }
 }
 
 #[test]

@@ -20,6 +20,7 @@
 use nalgebra::{Matrix2, Matrix3, Matrix3x4, Matrix4, Vector2, Vector3, Vector4};
 
 use super::{Anchor, FastChain, FastJoint, FastTerms, LocalAxis};
+use crate::trig::{sin_cos, sin_cos4};
 
 type V3 = Vector3<f64>;
 
@@ -260,9 +261,8 @@ struct Trig {
 impl Trig {
     #[inline(always)]
     fn new(q: &Vector4<f64>) -> Self {
-        let (s1, c1) = q[0].sin_cos();
-        let (s2, c2) = q[1].sin_cos();
-        let (s3, c3, s34, c34) = leg_trig(q[2], q[3]);
+        let ([s1, s2, s3, s4], [c1, c2, c3, c4]) = sin_cos4([q[0], q[1], q[2], q[3]]);
+        let (s34, c34) = (s3 * c4 + c3 * s4, c3 * c4 - s3 * s4);
         Self {
             s1,
             c1,
@@ -327,8 +327,8 @@ struct Twists {
 /// which saves a `sin_cos`).
 #[inline(always)]
 fn leg_trig(q3: f64, q4: f64) -> (f64, f64, f64, f64) {
-    let (s3, c3) = q3.sin_cos();
-    let (s4, c4) = q4.sin_cos();
+    let (s3, c3) = sin_cos(q3);
+    let (s4, c4) = sin_cos(q4);
     (s3, c3, s3 * c4 + c3 * s4, c3 * c4 - s3 * s4)
 }
 
@@ -591,7 +591,7 @@ impl BoomLeg {
     /// Height of the hip axis point (m) and its rate (m/s): only the pitch moves it
     /// vertically.
     pub fn hip_height_and_rate(&self, q: &Vector4<f64>, dq: &Vector4<f64>) -> (f64, f64) {
-        let (s2, c2) = q[1].sin_cos();
+        let (s2, c2) = sin_cos(q[1]);
         let h = &self.hip_origin;
         let z = self.yaw_origin.z + self.pitch_origin.z + (-s2 * h.x + c2 * h.z);
         (z, dq[1] * (-c2 * h.x - s2 * h.z))

@@ -16,6 +16,7 @@
 use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 use super::{Anchor, FastChain, FastJoint, LocalAxis};
+use crate::trig::sin_cos;
 use crate::urdf::Transform;
 
 /// Forward kinematics of a [`FastChain`] at one configuration, root frame.
@@ -448,7 +449,7 @@ impl<const N: usize> FastChain<N> {
     ) -> Pass<N> {
         let mut sc = [(0.0, 1.0); N];
         for (out, q) in sc.iter_mut().zip(q.iter()) {
-            *out = q.sin_cos();
+            *out = sin_cos(*q);
         }
         let zero = Vector3::zeros();
         let mut out = Pass {
@@ -578,7 +579,7 @@ impl<const N: usize> FastChain<N> {
     fn kinematics<const JOINT_FRAMES: bool>(&self, q: &SVector<f64, N>) -> FastFrames<N> {
         let mut sc = [(0.0, 1.0); N];
         for (out, q) in sc.iter_mut().zip(q.iter()) {
-            *out = q.sin_cos();
+            *out = sin_cos(*q);
         }
         let zero = Vector3::zeros();
         let mut out = FastFrames {
