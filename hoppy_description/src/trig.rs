@@ -45,19 +45,27 @@ fn reduce(x: f64, n: f64) -> (f64, f64) {
     let mut head = r - w;
     let ex = exponent(x);
     if ex - exponent(head) > 16 {
-        let t = r;
-        w = n * PIO2_2;
-        r = t - w;
-        w = n * PIO2_2T - ((t - r) - w);
-        head = r - w;
+        (r, w, head) = next_part(r, n, PIO2_2, PIO2_2T);
         if ex - exponent(head) > 49 {
-            let t = r;
-            w = n * PIO2_3;
-            r = t - w;
-            w = n * PIO2_3T - ((t - r) - w);
-            head = r - w;
+            (r, w, head) = next_part(r, n, PIO2_3, PIO2_3T);
         }
     }
+    (head, (r - head) - w)
+}
+
+/// One more round of the reduction: `r - n part`, exactly, and the new tail `w` and head.
+#[inline(always)]
+fn next_part(t: f64, n: f64, part: f64, tail: f64) -> (f64, f64, f64) {
+    let w = n * part;
+    let r = t - w;
+    let w = n * tail - ((t - r) - w);
+    (r, w, r - w)
+}
+
+/// The two-part reduction of [`sin_cos4`], branch-free: `next_part` after the first 33 bits.
+#[inline(always)]
+fn reduce_two_parts(x: f64, n: f64) -> (f64, f64) {
+    let (r, w, head) = next_part(x - n * PIO2_1, n, PIO2_2, PIO2_2T);
     (head, (r - head) - w)
 }
 
@@ -129,12 +137,7 @@ pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
         // float-to-integer conversion.
         let shifted = x[i] * INV_PIO2 + TO_INT;
         let n = shifted - TO_INT;
-        let t = x[i] - n * PIO2_1;
-        let w0 = n * PIO2_2;
-        let r = t - w0;
-        let w = n * PIO2_2T - ((t - r) - w0);
-        let head = r - w;
-        let tail = (r - head) - w;
+        let (head, tail) = reduce_two_parts(x[i], n);
         let (ks, kc) = (kernel_sin(head, tail), kernel_cos(head, tail));
         // Quadrant q: odd swaps sin and cos; q = 2, 3 negate sin; q = 1, 2 negate cos.
         // Selected by bits, so the values are exactly the kernels' own.
