@@ -129,7 +129,10 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("hoppy: error: {e:#}");
+            eprintln!(
+                "hoppy: error: {}",
+                hoppy_ros::error::chain_message(e.as_ref())
+            );
             std::process::ExitCode::FAILURE
         }
     }

@@ -511,7 +511,7 @@ pub fn run(args: RunArgs) -> Result<()> {
         match TapSource::listen(&socket) {
             Ok(t) => Some(t),
             Err(e) => {
-                tracing::warn!(error = %format!("{e:#}"), "no recording tap: reading over DDS");
+                tracing::warn!(error = %hoppy_ros::error::chain_message(e.as_ref()), "no recording tap: reading over DDS");
                 None
             }
         }

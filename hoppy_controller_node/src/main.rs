@@ -33,7 +33,10 @@ fn main() -> std::process::ExitCode {
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("hoppy_controller_node: error: {e:#}");
+            eprintln!(
+                "hoppy_controller_node: error: {}",
+                hoppy_ros::error::chain_message(e.as_ref())
+            );
             std::process::ExitCode::FAILURE
         }
     }

@@ -9,7 +9,10 @@ fn main() -> std::process::ExitCode {
     match run() {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("hoppy_driver_node: {e:#}");
+            eprintln!(
+                "hoppy_driver_node: error: {}",
+                hoppy_ros::error::chain_message(e.as_ref())
+            );
             std::process::ExitCode::FAILURE
         }
     }

@@ -113,3 +113,60 @@ pub enum RosError {
 
 /// `Result` with [`RosError`].
 pub type Result<T, E = RosError> = std::result::Result<T, E>;
+
+/// An error and its causes on one line, as `{:#}` prints them, without repeating a cause
+/// that a message already quotes: most error types here (and `std::io`'s wrappers) write
+/// their source into their own message and also return it from `source()`, so `{:#}` alone
+/// gives "create x: No such file (os error 2): No such file (os error 2)".
+/// Takes `anyhow::Error` by `e.as_ref()`.
+pub fn chain_message(error: &dyn std::error::Error) -> String {
+    let mut out = String::new();
+    let mut cause = Some(error);
+    while let Some(c) = cause {
+        cause = c.source();
+        let text = c.to_string();
+        if out.contains(&text) {
+            continue;
+        }
+        if !out.is_empty() {
+            out.push_str(": ");
+        }
+        out.push_str(&text);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use anyhow::Context;
+
+    #[test]
+    fn a_cause_the_message_quotes_is_not_repeated() {
+        let io = std::io::Error::new(std::io::ErrorKind::NotFound, "No such file");
+        let own = RosError::Io {
+            what: "open /x".into(),
+            source: io,
+        };
+        let e = Err::<(), _>(own).context("starting the node").unwrap_err();
+        assert_eq!(
+            format!("{e:#}"),
+            "starting the node: open /x: No such file: No such file"
+        );
+        assert_eq!(
+            chain_message(e.as_ref()),
+            "starting the node: open /x: No such file"
+        );
+    }
+
+    #[test]
+    fn distinct_causes_are_all_kept() {
+        let e = anyhow::anyhow!("bad value 3")
+            .context("parameter `rate`")
+            .context("loading parameters");
+        assert_eq!(
+            chain_message(e.as_ref()),
+            "loading parameters: parameter `rate`: bad value 3"
+        );
+    }
+}

@@ -11,7 +11,10 @@ fn main() -> std::process::ExitCode {
     match node::run(std::env::args()) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("hoppy_sim_node: error: {e:#}");
+            eprintln!(
+                "hoppy_sim_node: error: {}",
+                hoppy_ros::error::chain_message(e.as_ref())
+            );
             std::process::ExitCode::FAILURE
         }
     }

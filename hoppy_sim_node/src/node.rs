@@ -320,7 +320,7 @@ pub fn run(args: impl Iterator<Item = String>) -> Result<()> {
         "simulation stopped ({})",
         match &result {
             Ok(()) => "done".to_string(),
-            Err(e) => format!("{e:#}"),
+            Err(e) => hoppy_ros::error::chain_message(e.as_ref()),
         }
     );
     result
