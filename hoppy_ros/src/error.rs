@@ -115,17 +115,17 @@ pub enum RosError {
 pub type Result<T, E = RosError> = std::result::Result<T, E>;
 
 /// An error and its causes on one line, as `{:#}` prints them, without repeating a cause
-/// that a message already quotes: most error types here (and `std::io`'s wrappers) write
-/// their source into their own message and also return it from `source()`, so `{:#}` alone
-/// gives "create x: No such file (os error 2): No such file (os error 2)".
-/// Takes `anyhow::Error` by `e.as_ref()`.
+/// that the message before it already ends with: most error types here write their source
+/// into their own message (`"{action} {path}: {source}"`) and also return it from
+/// `source()`, so `{:#}` alone gives "create x: No such file (os error 2): No such file (os
+/// error 2)". Pass an `anyhow::Error` as `e.as_ref()`.
 pub fn chain_message(error: &dyn std::error::Error) -> String {
     let mut out = String::new();
     let mut cause = Some(error);
     while let Some(c) = cause {
         cause = c.source();
         let text = c.to_string();
-        if out.contains(&text) {
+        if out.ends_with(&text) {
             continue;
         }
         if !out.is_empty() {
@@ -157,6 +157,12 @@ mod tests {
             chain_message(e.as_ref()),
             "starting the node: open /x: No such file"
         );
+    }
+
+    #[test]
+    fn a_cause_quoted_elsewhere_than_at_the_end_is_kept() {
+        let e = anyhow::anyhow!("3").context("expected 3 values, got 2");
+        assert_eq!(chain_message(e.as_ref()), "expected 3 values, got 2: 3");
     }
 
     #[test]
