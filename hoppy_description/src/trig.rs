@@ -2,9 +2,8 @@
 //!
 //! Why not `f64::sin_cos`: it is a call into the platform's libm, ~175 instructions here
 //! (glibc's `__sincos_fma`, with its rounding-mode save and restore), and the kernels take four
-//! per evaluation: 13 % of the closed loop's instructions. This one is ~50, inlined, and its
-//! bits do not depend on which libm the machine has, which keeps runs bit-identical across
-//! machines as well as across runs.
+//! per evaluation: 13 % of the closed loop's instructions. This one is ~60, inlined, and its
+//! bits do not depend on which libm the machine has, so neither do the kernels'.
 //!
 //! The method is the classic one (fdlibm, musl): reduce `x` by the nearest multiple `n` of
 //! `pi/2` with a Cody-Waite split of `pi/2` (exact for `|n| < 2^20`, as `n` times a 33-bit
@@ -104,21 +103,48 @@ fn kernel_cos(x: f64, y: f64) -> f64 {
     one_minus + (((1.0 - one_minus) - hz) + (z * r - x * y))
 }
 
+/// Whether the reduction is exact for `x` (false for NaN and infinities too).
+#[inline(always)]
+fn in_range(x: f64) -> bool {
+    x.abs() < REDUCTION_LIMIT
+}
+
+/// `n`, the nearest integer to `x / (pi/2)`, and `n mod 4`, read from the low mantissa bits
+/// of the rounding sum (they hold `n` in two's complement), so no float-to-integer
+/// conversion is needed.
+#[inline(always)]
+fn quadrant(x: f64) -> (f64, u64) {
+    let shifted = x * INV_PIO2 + TO_INT;
+    (shifted - TO_INT, shifted.to_bits() & 3)
+}
+
+/// `(sin, cos)` of `n pi/2 + head + tail` for quadrant `q = n mod 4`: odd `q` swaps sin and
+/// cos, `q` = 2, 3 negate sin and `q` = 1, 2 negate cos. Selected by bits, without
+/// branches, so the values are exactly the kernels' own.
+#[inline(always)]
+fn in_quadrant(q: u64, head: f64, tail: f64) -> (f64, f64) {
+    let (ks, kc) = (
+        kernel_sin(head, tail).to_bits(),
+        kernel_cos(head, tail).to_bits(),
+    );
+    let swap = 0u64.wrapping_sub(q & 1);
+    let sin_bits = (kc & swap) | (ks & !swap);
+    let cos_bits = (ks & swap) | (kc & !swap);
+    (
+        f64::from_bits(sin_bits ^ ((q >> 1) << 63)),
+        f64::from_bits(cos_bits ^ ((((q + 1) >> 1) & 1) << 63)),
+    )
+}
+
 /// `(sin x, cos x)`.
 #[inline(always)]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if x.is_nan() || x.abs() >= REDUCTION_LIMIT {
+    if !in_range(x) {
         return x.sin_cos();
     }
-    let n = (x * INV_PIO2 + TO_INT) - TO_INT;
+    let (n, q) = quadrant(x);
     let (head, tail) = reduce(x, n);
-    let (s, c) = (kernel_sin(head, tail), kernel_cos(head, tail));
-    match (n as i64) & 3 {
-        0 => (s, c),
-        1 => (c, -s),
-        2 => (-s, -c),
-        _ => (-c, s),
-    }
+    in_quadrant(q, head, tail)
 }
 
 /// `(sin, cos)` of four angles at once, branch-free so that the lanes vectorise: the
@@ -126,28 +152,16 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 /// an argument within ~2^-50 of a nonzero multiple of `pi/2` could outrun).
 #[inline(always)]
 pub fn sin_cos4(x: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-    if !x.iter().all(|x| x.abs() < REDUCTION_LIMIT) {
+    if !x.iter().all(|&x| in_range(x)) {
         let sc = x.map(f64::sin_cos);
         return (sc.map(|p| p.0), sc.map(|p| p.1));
     }
     let mut s = [0.0; 4];
     let mut c = [0.0; 4];
     for i in 0..4 {
-        // `shifted`'s low mantissa bits hold `n` (two's complement), so `n mod 4` needs no
-        // float-to-integer conversion.
-        let shifted = x[i] * INV_PIO2 + TO_INT;
-        let n = shifted - TO_INT;
+        let (n, q) = quadrant(x[i]);
         let (head, tail) = reduce_two_parts(x[i], n);
-        let (ks, kc) = (kernel_sin(head, tail), kernel_cos(head, tail));
-        // Quadrant q: odd swaps sin and cos; q = 2, 3 negate sin; q = 1, 2 negate cos.
-        // Selected by bits, so the values are exactly the kernels' own.
-        let q = shifted.to_bits() & 3;
-        let swap = 0u64.wrapping_sub(q & 1);
-        let (ks, kc) = (ks.to_bits(), kc.to_bits());
-        let sin_bits = (kc & swap) | (ks & !swap);
-        let cos_bits = (ks & swap) | (kc & !swap);
-        s[i] = f64::from_bits(sin_bits ^ ((q >> 1) << 63));
-        c[i] = f64::from_bits(cos_bits ^ ((((q + 1) >> 1) & 1) << 63));
+        (s[i], c[i]) = in_quadrant(q, head, tail);
     }
     (s, c)
 }

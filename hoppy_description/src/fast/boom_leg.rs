@@ -262,7 +262,7 @@ impl Trig {
     #[inline(always)]
     fn new(q: &Vector4<f64>) -> Self {
         let ([s1, s2, s3, s4], [c1, c2, c3, c4]) = sin_cos4([q[0], q[1], q[2], q[3]]);
-        let (s34, c34) = (s3 * c4 + c3 * s4, c3 * c4 - s3 * s4);
+        let (s34, c34) = angle_sum((s3, c3), (s4, c4));
         Self {
             s1,
             c1,
@@ -323,13 +323,19 @@ struct Twists {
     b4: V3,
 }
 
-/// `(s3, c3, s34, c34)`: the thigh's and the shank's angles (the latter by the sum formula,
-/// which saves a `sin_cos`).
+/// `(sin, cos)` of `a + b` from those of `a` and `b` (the shank's angle from the thigh's and
+/// the knee's, which saves a `sin_cos`).
+#[inline(always)]
+fn angle_sum((sa, ca): (f64, f64), (sb, cb): (f64, f64)) -> (f64, f64) {
+    (sa * cb + ca * sb, ca * cb - sa * sb)
+}
+
+/// `(s3, c3, s34, c34)`: the thigh's and the shank's angles.
 #[inline(always)]
 fn leg_trig(q3: f64, q4: f64) -> (f64, f64, f64, f64) {
     let (s3, c3) = sin_cos(q3);
-    let (s4, c4) = sin_cos(q4);
-    (s3, c3, s3 * c4 + c3 * s4, c3 * c4 - s3 * s4)
+    let (s34, c34) = angle_sum((s3, c3), sin_cos(q4));
+    (s3, c3, s34, c34)
 }
 
 impl BoomLeg {
