@@ -18,7 +18,7 @@
 //! ```
 //!
 //! DDS traffic stays in a private network namespace: outside one, the bench re-runs itself
-//! under `unshare -rn` with loopback up (as `scripts/netns`). The binaries are taken from
+//! under `scripts/netns`. The binaries are taken from
 //! `HOPPY_BIN_DIR`, else from the directory above this example (`target/release`).
 
 use std::collections::BTreeMap;
@@ -129,17 +129,13 @@ fn main() -> Result<()> {
 
 fn reexec_in_netns() -> Result<()> {
     let me = std::env::current_exe().context("locating this bench")?;
-    let status = Command::new("unshare")
-        .args([
-            "-rn",
-            "sh",
-            "-c",
-            "ip link set lo up && HOPPY_IN_NETNS=1 exec \"$0\" \"$@\"",
-        ])
+    // The project's own wrapper, so that the bench's namespace is the one `hoppy run` gets.
+    let netns = concat!(env!("CARGO_MANIFEST_DIR"), "/../scripts/netns");
+    let status = Command::new(netns)
         .arg(me)
         .args(std::env::args().skip(1))
         .status()
-        .context("running unshare -rn (a private network namespace)")?;
+        .with_context(|| format!("running {netns} (a private network namespace)"))?;
     std::process::exit(status.code().unwrap_or(1));
 }
 

@@ -82,15 +82,25 @@ pub struct LoopHealth {
     pub loop_rate: f64,
     /// The CPU both nodes ran on (`hoppy run --cpu`), none when left to the kernel.
     pub cpu: Option<usize>,
+    /// The nice value `hoppy run` gave both nodes (realtime), none when it set none.
+    pub nice: Option<i32>,
 }
 
 impl LoopHealth {
     /// The summary line, in words.
     pub fn describe(&self) -> String {
-        let placed = match self.cpu {
+        let mut placed = match self.cpu {
             Some(c) => format!(", both nodes on CPU {c}"),
             None => String::new(),
         };
+        if let Some(n) = self.nice {
+            let both = if self.cpu.is_some() {
+                ""
+            } else {
+                ", both nodes"
+            };
+            placed.push_str(&format!("{both} at nice {n}"));
+        }
         if self.realtime {
             let lost = match self.steps_given_lost_cpu_time {
                 0 => String::new(),
@@ -364,6 +374,7 @@ mod tests {
             slipped_s: 0.3,
             loop_rate: 1.0,
             cpu: None,
+            nice: None,
         });
         let text = table(&s);
         assert!(
@@ -383,14 +394,20 @@ mod tests {
             table(&s)
         );
         if let Some(l) = s.closed_loop.as_mut() {
-            l.steps_given_lost_cpu_time = 0;
+            (l.steps_given_lost_cpu_time, l.nice) = (0, Some(-20));
         }
+        assert!(
+            table(&s).contains("realtime loop: 2000 steps, both nodes at nice -20, 37 on"),
+            "{}",
+            table(&s)
+        );
         let mut json = Vec::new();
         write_hops(&mut json, Format::Json, &[], &s).expect("write");
         let v: serde_json::Value = serde_json::from_slice(&json).expect("json");
         assert_eq!(v["summary"]["closed_loop"]["steps_at_zero_volts"], 4);
+        assert_eq!(v["summary"]["closed_loop"]["nice"], -20);
         if let Some(l) = s.closed_loop.as_mut() {
-            l.realtime = false;
+            (l.realtime, l.nice) = (false, None);
         }
         assert!(
             table(&s).contains("lockstep loop: 2000 steps at 1.0x real time, 37 at zero volts"),
@@ -404,6 +421,14 @@ mod tests {
         assert!(
             text.contains("lockstep loop: 2000 steps at 27.5x real time, both nodes on CPU 1,"),
             "{text}"
+        );
+        if let Some(l) = s.closed_loop.as_mut() {
+            (l.realtime, l.nice) = (true, Some(-20));
+        }
+        assert!(
+            table(&s).contains("realtime loop: 2000 steps, both nodes on CPU 1 at nice -20, 37"),
+            "{}",
+            table(&s)
         );
         let mut json = Vec::new();
         write_hops(&mut json, Format::Json, &[], &s).expect("write");

@@ -152,6 +152,32 @@ pub fn scheduling_params(cpu: Option<usize>, stepping: &str) -> Vec<String> {
     params
 }
 
+/// The nodes' nice value in realtime, where this process may set it: the most CPU share
+/// against other work on the machine. Two busy loops beside a realtime run made 26 of 20 000
+/// steps run on a late command at nice 0, none at -20 (LOOP.md).
+pub const REALTIME_NICE: i32 = hoppy_ros::scheduling::HIGHEST_PRIORITY_NICE;
+
+/// The nice value `hoppy run` gives both nodes: [`REALTIME_NICE`] in realtime if `permitted`
+/// (root, or `ulimit -e` high enough), else none (their own default, 0) with a note to say why;
+/// none in lockstep, whose loop uses the CPU it gets and waits for nothing else.
+pub fn nodes_nice(
+    stepping: &str,
+    permitted: impl FnOnce(i32) -> bool,
+) -> (Option<i32>, Option<String>) {
+    if stepping != "realtime" {
+        return (None, None);
+    }
+    if permitted(REALTIME_NICE) {
+        return (Some(REALTIME_NICE), None);
+    }
+    let note = format!(
+        "hoppy run: note: the nodes run at nice 0: nice {REALTIME_NICE}, which keeps the realtime \
+         loop ahead of other work on this machine, needs root or ulimit -e {}",
+        20 - REALTIME_NICE
+    );
+    (None, Some(note))
+}
+
 /// How long `--cpu auto` watches the CPUs' idle time before choosing one.
 const CPU_SAMPLE: Duration = Duration::from_millis(50);
 
@@ -384,7 +410,7 @@ impl SimStatus {
         })
     }
 
-    fn loop_health(&self, realtime: bool, cpu: Option<usize>) -> LoopHealth {
+    fn loop_health(&self, realtime: bool, cpu: Option<usize>, nice: Option<i32>) -> LoopHealth {
         LoopHealth {
             realtime,
             steps: self.steps,
@@ -395,6 +421,7 @@ impl SimStatus {
             slipped_s: self.slipped_s,
             loop_rate: self.loop_rate,
             cpu,
+            nice,
         }
     }
 }
@@ -568,9 +595,24 @@ pub fn run(args: RunArgs) -> Result<()> {
     let cpu = placement.cpu(&allowed, || {
         idle?.idlest(CPU_SAMPLE, std::process::id() as usize)
     });
-    for p in scheduling_params(cpu, &stepping) {
+    let (mut nice, nice_note) = nodes_nice(&stepping, hoppy_ros::scheduling::may_set_nice);
+    if let Some(note) = nice_note {
+        eprintln!("{note}");
+    }
+    let mut placed = scheduling_params(cpu, &stepping);
+    placed.extend(nice.map(|n| format!("nice:={n}")));
+    for p in placed {
         sim_params.push(p.clone());
         ctrl_params.push(p);
+    }
+    // A nice value of the user's own (`--sim-param nice:=...`) is not ours to report.
+    if args
+        .sim_params
+        .iter()
+        .chain(&args.controller_params)
+        .any(|p| p.starts_with("nice:="))
+    {
+        nice = None;
     }
     sim_params.extend(args.sim_params.iter().cloned());
     ctrl_params.extend(args.controller_params.iter().cloned());
@@ -743,7 +785,7 @@ pub fn run(args: RunArgs) -> Result<()> {
     summary.lowest_hip_height_m = status
         .and_then(|s| s.lowest_hip_height_m)
         .unwrap_or(f64::NAN);
-    summary.closed_loop = status.map(|s| s.loop_health(stepping == "realtime", cpu));
+    summary.closed_loop = status.map(|s| s.loop_health(stepping == "realtime", cpu, nice));
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     output::write_hops(&mut out, args.format, &table, &summary)?;
@@ -820,6 +862,29 @@ mod tests {
         assert_eq!(
             note(&["--speed", "1.4", "--controller-param", "kp_flight:=900.0"]),
             None
+        );
+    }
+
+    #[test]
+    fn realtime_nodes_get_the_highest_nice_where_permitted_and_a_note_where_not() {
+        let asked = std::cell::Cell::new(None);
+        let yes = |n| {
+            asked.set(Some(n));
+            true
+        };
+        assert_eq!(nodes_nice("realtime", yes), (Some(-20), None));
+        assert_eq!(asked.get(), Some(-20));
+        let (nice, note) = nodes_nice("realtime", |_| false);
+        assert_eq!(nice, None);
+        let note = note.expect("a note");
+        assert!(
+            note.contains("nice 0") && note.contains("ulimit -e 40"),
+            "{note}"
+        );
+        // Lockstep does not even ask.
+        assert_eq!(
+            nodes_nice("lockstep", |_| panic!("lockstep asked for a nice value")),
+            (None, None)
         );
     }
 

@@ -1,7 +1,8 @@
 //! Where the nodes' threads run: `hoppy run` puts the simulator and the controller on one
-//! CPU (`--cpu auto`), as `batch` in lockstep, through the nodes' `cpu_affinity` and
-//! `scheduling_policy` parameters; every thread of each node follows, RustDDS's included.
-//! Bad values stop a node with an error that names them.
+//! CPU (`--cpu auto`), as `batch` in lockstep and at nice -20 in realtime (where permitted),
+//! through the nodes' `cpu_affinity`, `scheduling_policy` and `nice` parameters; every thread
+//! of each node follows, RustDDS's included. Bad values stop a node with an error that names
+//! them.
 //!
 //! DDS traffic stays in a private network namespace (`scripts/netns`).
 
@@ -13,8 +14,9 @@ use hoppy_test_support::{netns_command, stat_fields, wait_for_descendant, KillOn
 /// `SCHED_BATCH` in `/proc/<pid>/task/<tid>/stat`'s policy field.
 const SCHED_BATCH: u32 = 3;
 
-/// A thread's name, CPUs allowed (as `/proc` lists them: `1`, `0-1`) and scheduling policy.
-type Thread = (String, String, u32);
+/// A thread's name, CPUs allowed (as `/proc` lists them: `1`, `0-1`), scheduling policy and
+/// nice value.
+type Thread = (String, String, u32, i32);
 
 /// Every thread of `pid`.
 fn threads(pid: u32) -> Vec<Thread> {
@@ -31,9 +33,10 @@ fn threads(pid: u32) -> Vec<Thread> {
                 .map(|v| v.trim().to_string())
         };
         let stat = std::fs::read_to_string(task.join("stat")).ok()?;
-        // Policy is field 41 of proc(5), and this list starts at 3.
+        // Policy is field 41 of proc(5), nice field 19, and this list starts at 3.
         let policy = stat_fields(&stat)?.nth(41 - 3)?.parse().ok()?;
-        Some((field("Name:")?, field("Cpus_allowed_list:")?, policy))
+        let nice = stat_fields(&stat)?.nth(19 - 3)?.parse().ok()?;
+        Some((field("Name:")?, field("Cpus_allowed_list:")?, policy, nice))
     })
     .collect()
 }
@@ -78,8 +81,9 @@ fn hoppy_run_puts_both_nodes_on_one_cpu_and_batches_lockstep() {
     let start = Duration::from_secs(20);
     let sim = wait_for_descendant(root, "hoppy_sim_node", start);
     let ctrl = wait_for_descendant(root, "hoppy_controller_node", start);
-    let one_cpu_batch =
-        |(_, cpus, policy): &Thread| !cpus.contains([',', '-']) && *policy == SCHED_BATCH;
+    let one_cpu_batch = |(_, cpus, policy, nice): &Thread| {
+        !cpus.contains([',', '-']) && *policy == SCHED_BATCH && *nice == 0
+    };
     let sim_threads = settled(sim, one_cpu_batch).unwrap_or_else(|t| panic!("sim: {t:?}"));
     let ctrl_threads = settled(ctrl, one_cpu_batch).unwrap_or_else(|t| panic!("ctrl: {t:?}"));
     let cpu = &sim_threads[0].1;
@@ -91,14 +95,23 @@ fn hoppy_run_puts_both_nodes_on_one_cpu_and_batches_lockstep() {
 }
 
 #[test]
-fn realtime_keeps_the_default_policy_and_cpu_none_leaves_the_cpus_alone() {
+fn realtime_keeps_the_default_policy_at_the_highest_nice_permitted_and_cpu_none_leaves_the_cpus_alone(
+) {
     let allowed = hoppy_ros::scheduling::allowed_cpus().expect("affinity");
+    // `hoppy run` runs in the same namespace as this test, with the same privileges.
+    let expected_nice = if hoppy_ros::scheduling::may_set_nice(-20) {
+        -20
+    } else {
+        0
+    };
     let mut run = start_run(72, &["--stepping", "realtime", "--duration", "3"]);
     let sim = wait_for_descendant(run.0.id(), "hoppy_sim_node", Duration::from_secs(20));
-    let pinned_default = |(_, cpus, policy): &Thread| {
-        (allowed.len() < 2 || !cpus.contains([',', '-'])) && *policy == 0
+    let ctrl = wait_for_descendant(run.0.id(), "hoppy_controller_node", Duration::from_secs(20));
+    let pinned_default = |(_, cpus, policy, nice): &Thread| {
+        (allowed.len() < 2 || !cpus.contains([',', '-'])) && *policy == 0 && *nice == expected_nice
     };
     settled(sim, pinned_default).unwrap_or_else(|t| panic!("realtime sim: {t:?}"));
+    settled(ctrl, pinned_default).unwrap_or_else(|t| panic!("realtime ctrl: {t:?}"));
     assert!(run.0.wait().expect("hoppy run").success());
 
     let mut run = start_run(73, &["--cpu", "none", "--duration", "60"]);
@@ -108,7 +121,7 @@ fn realtime_keeps_the_default_policy_and_cpu_none_leaves_the_cpus_alone() {
     let full = threads(std::process::id())[0].1.clone();
     assert!(
         t.iter()
-            .all(|(_, cpus, policy)| *cpus == full && *policy == 0),
+            .all(|(_, cpus, policy, nice)| *cpus == full && *policy == 0 && *nice == 0),
         "{t:?}"
     );
     assert!(run.0.wait().expect("hoppy run").success());
@@ -122,6 +135,8 @@ fn bad_cpu_or_policy_values_stop_the_node_naming_them() {
         ("cpu_affinity:=[4096]", "CPU 4096"),
         ("cpu_affinity:=[-1]", "CPU -1"),
         ("scheduling_policy:=fifo", "other or batch"),
+        ("nice:=-21", "-20"),
+        ("nice:=20", "19"),
     ] {
         let out = netns_command(&ctrl)
             .env("ROS_DOMAIN_ID", "74")
@@ -140,4 +155,38 @@ fn bad_cpu_or_policy_values_stop_the_node_naming_them() {
         .expect("hoppy run");
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success() && err.contains("--cpu 4096"), "{err}");
+}
+
+#[test]
+fn a_nice_value_the_node_may_not_set_stops_it_saying_what_would_allow_it() {
+    // A user namespace of its own: root's CAP_SYS_NICE does not reach out of it, so only
+    // RLIMIT_NICE could permit nice -5 there.
+    let ctrl =
+        std::path::Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_controller_node");
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: the pointer is to `limit`, which lives for the call.
+    assert_eq!(unsafe { libc::getrlimit(libc::RLIMIT_NICE, &mut limit) }, 0);
+    if limit.rlim_cur >= 25 {
+        eprintln!(
+            "RLIMIT_NICE {} permits nice -5 here: nothing to refuse",
+            limit.rlim_cur
+        );
+        return;
+    }
+    let out = netns_command("unshare")
+        .env("ROS_DOMAIN_ID", "75")
+        .args(["-r", "--"])
+        .arg(&ctrl)
+        .args(["--ros-args", "-p", "nice:=-5"])
+        .output()
+        .expect("unshare -r hoppy_controller_node");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("nice value -5") && err.contains("ulimit -e") && err.contains("25"),
+        "{err}"
+    );
 }

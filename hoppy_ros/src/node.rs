@@ -269,6 +269,27 @@ impl NodeBuilder {
             let threads = crate::scheduling::set_policy(crate::scheduling::Policy::Batch)?;
             tracing::info!(threads, "scheduling policy batch");
         }
+        let nice = params
+            .declare(
+                ParamDecl::new("nice", 0_i64)
+                    .description(
+                        "nice value of every thread of this node's process: below 0 a larger \
+                         share of the CPU against other work (a realtime loop on a busy \
+                         machine); 0 leaves the value the process started with",
+                    )
+                    .constraints(
+                        "-20 to 19; below the current value needs root or RLIMIT_NICE \
+                         (ulimit -e); set at start-up only",
+                    )
+                    .range(-20, 19, 1)
+                    .read_only(),
+            )?
+            .get();
+        if nice != 0 {
+            // In range by the declaration.
+            let threads = crate::scheduling::set_nice(nice as i32)?;
+            tracing::info!(nice, threads, "nice value set");
+        }
 
         let mut node = Node {
             names,

@@ -14,7 +14,15 @@
 //! real time spread over the cores, 20.4-20.8x on one CPU, 27.5-28x on one CPU with both
 //! nodes `batch`.
 //!
-//! Both apply to every thread of the process, those already running (RustDDS's) and, by
+//! And `nice` (-20 to 19, Linux's default 0): the weight of the node's threads against
+//! other work on the same CPUs. A realtime loop at 1 kHz needs the CPU within a fraction of a
+//! period whenever its sample comes; two busy loops beside it on this 2-core VM made 26 of
+//! 20 000 steps run on a late command at nice 0, none at nice -20 (hoppy_cli/LOOP.md). Unlike
+//! `SCHED_FIFO` it cannot starve the machine (a polling node at nice -20 still yields), and
+//! it needs the same privilege as lowering any nice value: root (`CAP_SYS_NICE`) or an
+//! `RLIMIT_NICE` that allows it (`ulimit -e`, `/etc/security/limits.conf`).
+//!
+//! All three apply to every thread of the process, those already running (RustDDS's) and, by
 //! inheritance, those started later.
 
 use std::time::{Duration, Instant};
@@ -111,6 +119,63 @@ pub fn set_policy(policy: Policy) -> Result<usize> {
             unsafe { libc::sched_setscheduler(tid, code, &param) }
         },
     )
+}
+
+/// The lowest nice value (the largest CPU share).
+pub const HIGHEST_PRIORITY_NICE: i32 = -20;
+
+/// Sets the nice value of every thread of this process (Linux's nice is per thread; threads
+/// started later inherit it); returns how many threads. Lowering it below the current value
+/// needs root or `RLIMIT_NICE`: the error then says so.
+pub fn set_nice(nice: i32) -> Result<usize> {
+    for_each_thread(&format!("setting the nice value {nice}"), |tid| {
+        // SAFETY: plain syscall; PRIO_PROCESS with a thread id sets that thread's value.
+        unsafe { libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, nice) }
+    })
+    .map_err(|e| match e {
+        // Say what would allow it, rather than a bare EPERM.
+        RosError::Io { source, .. }
+            if matches!(source.raw_os_error(), Some(libc::EPERM | libc::EACCES)) =>
+        {
+            io_err(
+                &format!(
+                    "setting the nice value {nice} needs root (CAP_SYS_NICE) or an \
+                     RLIMIT_NICE of at least {} (ulimit -e, /etc/security/limits.conf)",
+                    20 - nice
+                ),
+                source,
+            )
+        }
+        e => e,
+    })
+}
+
+/// Whether this process may set `nice` on its threads (tried on a scratch thread, which then
+/// ends; this process's own threads keep theirs).
+pub fn may_set_nice(nice: i32) -> bool {
+    std::thread::spawn(move || {
+        // SAFETY: plain syscall; `who` 0 with PRIO_PROCESS is the calling thread on Linux.
+        unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, nice) == 0 }
+    })
+    .join()
+    .unwrap_or(false)
+}
+
+/// The nice value of thread `tid` (0: the calling thread).
+pub fn nice_of(tid: libc::pid_t) -> Result<i32> {
+    // getpriority returns the nice value itself, so -1 is also a valid result: errno tells.
+    // SAFETY: errno is thread-local; plain syscall.
+    unsafe { *libc::__errno_location() = 0 };
+    // SAFETY: plain syscall.
+    let nice = unsafe { libc::getpriority(libc::PRIO_PROCESS, tid as libc::id_t) };
+    let e = std::io::Error::last_os_error();
+    if nice == -1 && e.raw_os_error().is_some_and(|c| c != 0) {
+        return Err(io_err(
+            &format!("reading the nice value of thread {tid}"),
+            e,
+        ));
+    }
+    Ok(nice)
 }
 
 /// Runs `apply` (a syscall returning 0 or -1 with errno) on every thread of this process.
@@ -243,6 +308,16 @@ mod tests {
         let e = check(&[0, 3], &[0, 1]).unwrap_err();
         assert!(e.contains("CPU 3") && e.contains("[0, 1]"), "{e}");
         assert!(check(&[-1], &[0, 1]).unwrap_err().contains("CPU -1"));
+    }
+
+    #[test]
+    fn the_nice_probe_leaves_this_process_as_it_was() {
+        let before = nice_of(0).expect("nice");
+        // Raising a nice value is always permitted; the probe's thread took it, not this one.
+        assert!(may_set_nice(19));
+        assert_eq!(nice_of(0).expect("nice"), before);
+        // No such thread: an error, not a nice value of -1 (getpriority's ambiguous return).
+        assert!(nice_of(libc::pid_t::MAX).is_err());
     }
 
     #[test]
