@@ -133,7 +133,7 @@ def test_parameters_list_get_set_describe(talker, dp):
     assert pc.wait_matched(), "parameter services discovered"
 
     listed = pc.call("list_parameters", prefixes=[], depth=0).result
-    every_node = {"use_sim_time", "cpu_affinity", "scheduling_policy"}
+    every_node = {"use_sim_time", "cpu_affinity", "scheduling_policy", "nice"}
     assert set(listed.names) == {"count", "gain", "limits.hip", "mode", "rate"} | every_node
     assert listed.prefixes == ["limits"]
     assert pc.call("list_parameters", prefixes=["limits"], depth=1).result.names == ["limits.hip"]
@@ -142,10 +142,12 @@ def test_parameters_list_get_set_describe(talker, dp):
     assert [v.type for v in got] == [3, 4, 8, 0]
     assert [_value(v) for v in got[:3]] == [1.5, "sim", [-1.0, 1.0]]
     assert pc.call("get_parameter_types", names=["rate", "count", "nope"]).types == [3, 2, 0]
-    # Node-wide: an integer array (ros2_control's cpu_affinity) and a string, start-up only.
-    assert pc.call("get_parameter_types", names=["cpu_affinity", "scheduling_policy"]).types == [7, 4]
-    got = pc.call("get_parameters", names=["scheduling_policy"]).values
-    assert _value(got[0]) == "other"
+    # Node-wide: an integer array (ros2_control's cpu_affinity), a string and an integer,
+    # start-up only.
+    types = pc.call("get_parameter_types", names=["cpu_affinity", "scheduling_policy", "nice"]).types
+    assert types == [7, 4, 2]
+    got = pc.call("get_parameters", names=["scheduling_policy", "nice"]).values
+    assert [_value(v) for v in got] == ["other", 0]
 
     def set_one(name, value):
         return pc.call("set_parameters", parameters=[rp.Parameter(name=name, value=value)]).results[0]
@@ -164,6 +166,7 @@ def test_parameters_list_get_set_describe(talker, dp):
         "step": set_one("count", rp.ParameterValue(type=2, integer_value=11)),
         "sim time": set_one("use_sim_time", rp.ParameterValue(type=1, bool_value=True)),
         "policy": set_one("scheduling_policy", rp.ParameterValue(type=4, string_value="batch")),
+        "nice": set_one("nice", rp.ParameterValue(type=2, integer_value=-5)),
         "bad type code": set_one("gain", rp.ParameterValue(type=42, double_value=1.0)),
     }
     for what, r in rejected.items():
@@ -171,6 +174,7 @@ def test_parameters_list_get_set_describe(talker, dp):
     assert "7 is not allowed" in rejected["validator"].reason
     assert "read-only" in rejected["read-only"].reason
     assert "read-only" in rejected["policy"].reason
+    assert "read-only" in rejected["nice"].reason
     assert "not declared" in rejected["unknown"].reason
     assert "type code 42" in rejected["bad type code"].reason
     assert _value(pc.call("get_parameters", names=["gain"]).values[0]) == 2.5, "unchanged"
