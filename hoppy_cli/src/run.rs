@@ -153,8 +153,9 @@ pub fn scheduling_params(cpu: Option<usize>, stepping: &str) -> Vec<String> {
 }
 
 /// The nodes' nice value in realtime, where this process may set it: the most CPU share
-/// against other work on the machine. Two busy loops beside a realtime run made 26 of 20 000
-/// steps run on a late command at nice 0, none at -20 (LOOP.md).
+/// against other work on the machine. With two busy loops beside a 60 s realtime run, 76-102
+/// steps ran on a late command at nice 0 and 3-13 at -20, p99 1.7-2.3 ms against 0.2-0.3 ms
+/// (LOOP.md, session 29).
 pub const REALTIME_NICE: i32 = hoppy_ros::scheduling::HIGHEST_PRIORITY_NICE;
 
 /// The nice value `hoppy run` gives both nodes: [`REALTIME_NICE`] in realtime if `permitted`
