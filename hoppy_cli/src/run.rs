@@ -596,7 +596,17 @@ pub fn run(args: RunArgs) -> Result<()> {
     let cpu = placement.cpu(&allowed, || {
         idle?.idlest(CPU_SAMPLE, std::process::id() as usize)
     });
-    let (mut nice, nice_note) = nodes_nice(&stepping, hoppy_ros::scheduling::may_set_nice);
+    // A nice value of the user's own (`--sim-param nice:=...`) is theirs to choose and report.
+    let users_nice = args
+        .sim_params
+        .iter()
+        .chain(&args.controller_params)
+        .any(|p| p.starts_with("nice:="));
+    let (nice, nice_note) = if users_nice {
+        (None, None)
+    } else {
+        nodes_nice(&stepping, hoppy_ros::scheduling::may_set_nice)
+    };
     if let Some(note) = nice_note {
         eprintln!("{note}");
     }
@@ -605,15 +615,6 @@ pub fn run(args: RunArgs) -> Result<()> {
     for p in placed {
         sim_params.push(p.clone());
         ctrl_params.push(p);
-    }
-    // A nice value of the user's own (`--sim-param nice:=...`) is not ours to report.
-    if args
-        .sim_params
-        .iter()
-        .chain(&args.controller_params)
-        .any(|p| p.starts_with("nice:="))
-    {
-        nice = None;
     }
     sim_params.extend(args.sim_params.iter().cloned());
     ctrl_params.extend(args.controller_params.iter().cloned());

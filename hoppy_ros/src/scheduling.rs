@@ -18,10 +18,10 @@
 //! other work on the same CPUs. A realtime loop at 1 kHz needs the CPU within a fraction of a
 //! period whenever its sample comes; with two busy loops beside it on this 2-core VM, 76-102
 //! of 60 000 steps ran on a late command at nice 0 and 3-13 at nice -20 (hoppy_cli/LOOP.md,
-//! session 29). Unlike
-//! `SCHED_FIFO` it cannot starve the machine (a polling node at nice -20 still yields), and
-//! it needs the same privilege as lowering any nice value: root (`CAP_SYS_NICE`) or an
-//! `RLIMIT_NICE` that allows it (`ulimit -e`, `/etc/security/limits.conf`).
+//! session 29). Unlike `SCHED_FIFO` it cannot starve the machine (a polling node at nice -20
+//! still yields), and it needs the same privilege as lowering any nice value: root
+//! (`CAP_SYS_NICE`) or an `RLIMIT_NICE` that allows it (`ulimit -e`,
+//! `/etc/security/limits.conf`).
 //!
 //! All three apply to every thread of the process, those already running (RustDDS's) and, by
 //! inheritance, those started later.
