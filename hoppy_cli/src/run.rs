@@ -40,7 +40,9 @@ pub struct RunArgs {
     #[arg(long, default_value = "reference")]
     pub mode: FidelityMode,
     /// Stepping: lockstep (deterministic, as fast as possible) or realtime (wall clock, 1 kHz).
-    /// Default lockstep, realtime with --view.
+    /// Default lockstep, realtime with --view. In realtime both nodes run at nice -20 where
+    /// this process may set it (root, or `ulimit -e` 40), ahead of other work on the machine
+    /// (`--sim-param nice:=N --controller-param nice:=N` to choose).
     #[arg(long, value_parser = ["lockstep", "realtime"])]
     pub stepping: Option<String>,
     /// Serve the live view (page and Foxglove server) while running; without --hops or
