@@ -13,6 +13,8 @@ use hoppy_test_support::{netns_command, stat_fields, wait_for_descendant, KillOn
 
 /// `SCHED_BATCH` in `/proc/<pid>/task/<tid>/stat`'s policy field.
 const SCHED_BATCH: u32 = 3;
+/// `SCHED_FIFO` there.
+const SCHED_FIFO: u32 = 1;
 
 /// A thread's name, CPUs allowed (as `/proc` lists them: `1`, `0-1`), scheduling policy and
 /// nice value.
@@ -134,7 +136,8 @@ fn bad_cpu_or_policy_values_stop_the_node_naming_them() {
     for (param, expect) in [
         ("cpu_affinity:=[4096]", "CPU 4096"),
         ("cpu_affinity:=[-1]", "CPU -1"),
-        ("scheduling_policy:=fifo", "other or batch"),
+        ("scheduling_policy:=rr", "other, batch, fifo"),
+        ("scheduling_policy:=fifo:100", "1 to 99"),
         ("nice:=-21", "-20"),
         ("nice:=20", "19"),
     ] {
@@ -187,6 +190,70 @@ fn a_nice_value_the_node_may_not_set_stops_it_saying_what_would_allow_it() {
     assert!(!out.status.success(), "{err}");
     assert!(
         err.contains("nice value -5") && err.contains("ulimit -e") && err.contains("25"),
+        "{err}"
+    );
+}
+
+#[test]
+fn fifo_puts_every_thread_of_a_node_under_sched_fifo_or_says_what_would_allow_it() {
+    let ctrl =
+        std::path::Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_controller_node");
+    let fifo = hoppy_ros::scheduling::Policy::Fifo(7);
+    if hoppy_ros::scheduling::may_set_policy(fifo) {
+        // The controller waits for joint states that never come: it blocks, never polls.
+        let mut node = KillOnDrop(
+            netns_command(&ctrl)
+                .env("ROS_DOMAIN_ID", "76")
+                .args(["--ros-args", "-p", "scheduling_policy:=fifo:7"])
+                .stdout(Stdio::null())
+                .stderr(Stdio::null())
+                .spawn()
+                .expect("hoppy_controller_node"),
+        );
+        // `scripts/netns`, where it wraps the node, execs into it: the child becomes the node.
+        let pid = node.0.id();
+        let deadline = Instant::now() + Duration::from_secs(20);
+        while !std::fs::read_to_string(format!("/proc/{pid}/comm"))
+            .is_ok_and(|c| c.starts_with("hoppy_controlle"))
+        {
+            assert!(Instant::now() < deadline, "the controller did not start");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        settled(pid, |(_, _, policy, _)| *policy == SCHED_FIFO)
+            .unwrap_or_else(|t| panic!("not all SCHED_FIFO: {t:?}"));
+        let _ = node.0.kill();
+    } else {
+        eprintln!("SCHED_FIFO not permitted here: checking the refusal");
+    }
+    // A user namespace of its own: root's CAP_SYS_NICE does not reach out of it, so only
+    // RLIMIT_RTPRIO could permit SCHED_FIFO there.
+    let mut limit = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: the pointer is to `limit`, which lives for the call.
+    assert_eq!(
+        unsafe { libc::getrlimit(libc::RLIMIT_RTPRIO, &mut limit) },
+        0
+    );
+    if limit.rlim_cur >= 7 {
+        eprintln!(
+            "RLIMIT_RTPRIO {} permits fifo:7 anywhere: nothing to refuse",
+            limit.rlim_cur
+        );
+        return;
+    }
+    let out = netns_command("unshare")
+        .env("ROS_DOMAIN_ID", "76")
+        .args(["-r", "--"])
+        .arg(&ctrl)
+        .args(["--ros-args", "-p", "scheduling_policy:=fifo:7"])
+        .output()
+        .expect("unshare -r hoppy_controller_node");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{err}");
+    assert!(
+        err.contains("SCHED_FIFO priority 7") && err.contains("ulimit -r"),
         "{err}"
     );
 }

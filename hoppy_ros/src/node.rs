@@ -256,18 +256,26 @@ impl NodeBuilder {
                 ParamDecl::new("scheduling_policy", "other".to_string())
                     .description(
                         "Linux scheduling policy of every thread of this node's process: \
-                         other (the default) or batch (a woken thread does not preempt \
-                         the one running: for a lockstep loop on one CPU)",
+                         other (the default), batch (a woken thread does not preempt \
+                         the one running: for a lockstep loop on one CPU) or fifo[:PRIORITY] \
+                         (SCHED_FIFO, real-time, priority 1-99, default 50: for a loop that \
+                         blocks between periods, not one that polls)",
                     )
-                    .constraints("other or batch; set at start-up only")
+                    .constraints(
+                        "other, batch, fifo or fifo:1..99; fifo needs root or RLIMIT_RTPRIO \
+                         (ulimit -r); set at start-up only",
+                    )
                     .read_only()
                     .validate(|p| p.parse::<crate::scheduling::Policy>().map(|_| ())),
             )?
             .get();
-        // Checked by the declaration.
-        if let Ok(crate::scheduling::Policy::Batch) = policy.parse() {
-            let threads = crate::scheduling::set_policy(crate::scheduling::Policy::Batch)?;
-            tracing::info!(threads, "scheduling policy batch");
+        // Checked by the declaration; `other` is what every thread has already.
+        match policy.parse::<crate::scheduling::Policy>() {
+            Ok(crate::scheduling::Policy::Other) | Err(_) => {}
+            Ok(p) => {
+                let threads = crate::scheduling::set_policy(p)?;
+                tracing::info!(threads, policy = ?p, "scheduling policy set");
+            }
         }
         let nice = params
             .declare(

@@ -85,34 +85,65 @@ pub fn pin_process(cpus: &[usize]) -> Result<usize> {
     })
 }
 
-/// A Linux scheduling policy that needs no privilege.
+/// A Linux scheduling policy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Policy {
     /// `SCHED_OTHER`, the default.
     Other,
-    /// `SCHED_BATCH`: a woken thread does not preempt the one running.
+    /// `SCHED_BATCH`: a woken thread does not preempt the one running. Needs no privilege.
     Batch,
+    /// `SCHED_FIFO` at this priority (1-99): real-time, ahead of every `other` and `batch`
+    /// thread, as ros2_control runs its control loop on a real-time kernel. Needs root
+    /// (`CAP_SYS_NICE`) or an `RLIMIT_RTPRIO` of at least the priority (`ulimit -r`). A
+    /// thread of it that never blocks keeps its CPU from everything else until the kernel's
+    /// real-time throttling (5 % of each second by default) steps in: a polling node
+    /// (`spin_wait` above 0) should not use it.
+    Fifo(u8),
 }
+
+impl Policy {
+    /// The policy's code and priority for `sched_setscheduler`.
+    fn linux(self) -> (libc::c_int, libc::c_int) {
+        match self {
+            Policy::Other => (libc::SCHED_OTHER, 0),
+            Policy::Batch => (libc::SCHED_BATCH, 0),
+            Policy::Fifo(p) => (libc::SCHED_FIFO, libc::c_int::from(p)),
+        }
+    }
+}
+
+/// The `SCHED_FIFO` priority of a bare `fifo`: ros2_control's default `thread_priority`.
+pub const DEFAULT_FIFO_PRIORITY: u8 = 50;
 
 impl std::str::FromStr for Policy {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
+        let fifo = |p: &str| match p.parse::<u8>() {
+            Ok(p @ 1..=99) => Ok(Policy::Fifo(p)),
+            _ => Err(format!("a fifo priority is 1 to 99, got {p:?}")),
+        };
         match s {
             "other" => Ok(Policy::Other),
             "batch" => Ok(Policy::Batch),
-            _ => Err(format!("expected other or batch, got {s:?}")),
+            "fifo" => Ok(Policy::Fifo(DEFAULT_FIFO_PRIORITY)),
+            _ => match s.strip_prefix("fifo:") {
+                Some(p) => fifo(p),
+                None => Err(format!(
+                    "expected other, batch, fifo or fifo:PRIORITY, got {s:?}"
+                )),
+            },
         }
     }
 }
 
 /// Puts every thread of this process under `policy` (nice values are kept); returns how many
-/// threads.
+/// threads. A real-time policy the process may not take gives an error that says what would
+/// allow it.
 pub fn set_policy(policy: Policy) -> Result<usize> {
-    let code = match policy {
-        Policy::Other => libc::SCHED_OTHER,
-        Policy::Batch => libc::SCHED_BATCH,
+    let (code, priority) = policy.linux();
+    let param = libc::sched_param {
+        sched_priority: priority,
     };
-    let param = libc::sched_param { sched_priority: 0 };
     for_each_thread(
         &format!("setting the scheduling policy {policy:?}"),
         |tid| {
@@ -120,6 +151,36 @@ pub fn set_policy(policy: Policy) -> Result<usize> {
             unsafe { libc::sched_setscheduler(tid, code, &param) }
         },
     )
+    .map_err(|e| match e {
+        RosError::Io { source, .. } if is_permission(&source) => io_err(
+            &format!(
+                "setting SCHED_FIFO priority {priority} needs root (CAP_SYS_NICE) or an \
+                 RLIMIT_RTPRIO of at least {priority} (ulimit -r, /etc/security/limits.conf)"
+            ),
+            source,
+        ),
+        e => e,
+    })
+}
+
+/// Whether this process may put its threads under `policy` (tried on a scratch thread, which
+/// then ends; this process's own threads keep theirs).
+pub fn may_set_policy(policy: Policy) -> bool {
+    let (code, priority) = policy.linux();
+    std::thread::spawn(move || {
+        let param = libc::sched_param {
+            sched_priority: priority,
+        };
+        // SAFETY: `param` lives for the call; pid 0 is the calling thread.
+        unsafe { libc::sched_setscheduler(0, code, &param) == 0 }
+    })
+    .join()
+    .unwrap_or(false)
+}
+
+/// EPERM or EACCES: the call was refused for want of privilege.
+fn is_permission(e: &std::io::Error) -> bool {
+    matches!(e.raw_os_error(), Some(libc::EPERM | libc::EACCES))
 }
 
 /// The lowest nice value (the largest CPU share).
@@ -135,18 +196,14 @@ pub fn set_nice(nice: i32) -> Result<usize> {
     })
     .map_err(|e| match e {
         // Say what would allow it, rather than a bare EPERM.
-        RosError::Io { source, .. }
-            if matches!(source.raw_os_error(), Some(libc::EPERM | libc::EACCES)) =>
-        {
-            io_err(
-                &format!(
-                    "setting the nice value {nice} needs root (CAP_SYS_NICE) or an \
+        RosError::Io { source, .. } if is_permission(&source) => io_err(
+            &format!(
+                "setting the nice value {nice} needs root (CAP_SYS_NICE) or an \
                      RLIMIT_NICE of at least {} (ulimit -e, /etc/security/limits.conf)",
-                    20 - nice
-                ),
-                source,
-            )
-        }
+                20 - nice
+            ),
+            source,
+        ),
         e => e,
     })
 }
@@ -325,10 +382,18 @@ mod tests {
     fn policy_names_are_linux_ones_and_others_are_refused() {
         assert_eq!("other".parse(), Ok(Policy::Other));
         assert_eq!("batch".parse(), Ok(Policy::Batch));
-        assert!("fifo"
-            .parse::<Policy>()
-            .unwrap_err()
-            .contains("other or batch"));
+        assert_eq!("fifo".parse(), Ok(Policy::Fifo(DEFAULT_FIFO_PRIORITY)));
+        assert_eq!("fifo:1".parse(), Ok(Policy::Fifo(1)));
+        assert_eq!("fifo:99".parse(), Ok(Policy::Fifo(99)));
+        for bad in ["fifo:0", "fifo:100", "fifo:", "fifo:-3", "fifo:high"] {
+            let e = bad.parse::<Policy>().unwrap_err();
+            assert!(e.contains("1 to 99"), "{bad}: {e}");
+        }
+        let e = "rr".parse::<Policy>().unwrap_err();
+        assert!(
+            e.contains("other, batch, fifo") && e.contains("\"rr\""),
+            "{e}"
+        );
     }
 
     #[test]
