@@ -106,7 +106,7 @@ fn realtime_keeps_the_default_policy_at_the_highest_nice_permitted_and_cpu_none_
     } else {
         0
     };
-    let mut run = start_run(72, &["--stepping", "realtime", "--duration", "3"]);
+    let mut run = start_run(72, &["--stepping", "realtime", "--duration", "5"]);
     let sim = wait_for_descendant(run.0.id(), "hoppy_sim_node", Duration::from_secs(20));
     let ctrl = wait_for_descendant(run.0.id(), "hoppy_controller_node", Duration::from_secs(20));
     let pinned_default = |(_, cpus, policy, nice): &Thread| {
