@@ -2,8 +2,9 @@
 //!
 //! The network rule of the project: only loopback traffic is allowed, and DDS discovery
 //! multicasts on every interface, so every process that speaks DDS runs inside a private
-//! network namespace with only `lo` up. `scripts/netns` makes one (`unshare -rn`, or `-n` for root) and exports
-//! [`IN_NETNS_VAR`]`=1` inside it; a test started by plain `cargo test` re-runs itself there.
+//! network namespace with only `lo` up. `scripts/netns` makes one (`unshare -rn`, or `-n` for
+//! root) and exports [`IN_NETNS_VAR`]`=1` inside it; a test started by plain `cargo test`
+//! re-runs itself there.
 
 use std::ffi::OsStr;
 use std::path::Path;
