@@ -162,8 +162,24 @@ fn bad_cpu_or_policy_values_stop_the_node_naming_them() {
 
 #[test]
 fn a_nice_value_the_node_may_not_set_stops_it_saying_what_would_allow_it() {
-    // A user namespace of its own: root's CAP_SYS_NICE does not reach out of it, so only
-    // RLIMIT_NICE could permit nice -5 there.
+    if let Some(err) = refused_in_a_user_namespace("nice:=-5", libc::RLIMIT_NICE, 25, 75) {
+        assert!(
+            err.contains("nice value -5") && err.contains("ulimit -e") && err.contains("25"),
+            "{err}"
+        );
+    }
+}
+
+/// Starts the controller with `param` in a user namespace of its own, where root's
+/// `CAP_SYS_NICE` does not reach, so only the `resource` limit could permit it: checks that
+/// it stops, and returns what it said. None (with a note) where that limit is `needed` or more,
+/// so that there is nothing to refuse.
+fn refused_in_a_user_namespace(
+    param: &str,
+    resource: libc::__rlimit_resource_t,
+    needed: libc::rlim_t,
+    domain: u32,
+) -> Option<String> {
     let ctrl =
         std::path::Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_controller_node");
     let mut limit = libc::rlimit {
@@ -171,27 +187,24 @@ fn a_nice_value_the_node_may_not_set_stops_it_saying_what_would_allow_it() {
         rlim_max: 0,
     };
     // SAFETY: the pointer is to `limit`, which lives for the call.
-    assert_eq!(unsafe { libc::getrlimit(libc::RLIMIT_NICE, &mut limit) }, 0);
-    if limit.rlim_cur >= 25 {
+    assert_eq!(unsafe { libc::getrlimit(resource, &mut limit) }, 0);
+    if limit.rlim_cur >= needed {
         eprintln!(
-            "RLIMIT_NICE {} permits nice -5 here: nothing to refuse",
+            "the limit {} permits {param} anywhere: nothing to refuse",
             limit.rlim_cur
         );
-        return;
+        return None;
     }
     let out = netns_command("unshare")
-        .env("ROS_DOMAIN_ID", "75")
+        .env("ROS_DOMAIN_ID", domain.to_string())
         .args(["-r", "--"])
         .arg(&ctrl)
-        .args(["--ros-args", "-p", "nice:=-5"])
+        .args(["--ros-args", "-p", param])
         .output()
         .expect("unshare -r hoppy_controller_node");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "{err}");
-    assert!(
-        err.contains("nice value -5") && err.contains("ulimit -e") && err.contains("25"),
-        "{err}"
-    );
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{param} accepted: {err}");
+    Some(err)
 }
 
 #[test]
@@ -225,35 +238,12 @@ fn fifo_puts_every_thread_of_a_node_under_sched_fifo_or_says_what_would_allow_it
     } else {
         eprintln!("SCHED_FIFO not permitted here: checking the refusal");
     }
-    // A user namespace of its own: root's CAP_SYS_NICE does not reach out of it, so only
-    // RLIMIT_RTPRIO could permit SCHED_FIFO there.
-    let mut limit = libc::rlimit {
-        rlim_cur: 0,
-        rlim_max: 0,
-    };
-    // SAFETY: the pointer is to `limit`, which lives for the call.
-    assert_eq!(
-        unsafe { libc::getrlimit(libc::RLIMIT_RTPRIO, &mut limit) },
-        0
-    );
-    if limit.rlim_cur >= 7 {
-        eprintln!(
-            "RLIMIT_RTPRIO {} permits fifo:7 anywhere: nothing to refuse",
-            limit.rlim_cur
+    if let Some(err) =
+        refused_in_a_user_namespace("scheduling_policy:=fifo:7", libc::RLIMIT_RTPRIO, 7, 76)
+    {
+        assert!(
+            err.contains("SCHED_FIFO priority 7") && err.contains("ulimit -r"),
+            "{err}"
         );
-        return;
     }
-    let out = netns_command("unshare")
-        .env("ROS_DOMAIN_ID", "76")
-        .args(["-r", "--"])
-        .arg(&ctrl)
-        .args(["--ros-args", "-p", "scheduling_policy:=fifo:7"])
-        .output()
-        .expect("unshare -r hoppy_controller_node");
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "{err}");
-    assert!(
-        err.contains("SCHED_FIFO priority 7") && err.contains("ulimit -r"),
-        "{err}"
-    );
 }
