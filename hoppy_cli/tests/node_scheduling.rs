@@ -59,6 +59,11 @@ fn settled(pid: u32, ok: impl Fn(&Thread) -> bool) -> Result<Vec<Thread>, Vec<Th
     }
 }
 
+/// The controller node's binary, beside `hoppy`.
+fn controller_exe() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_controller_node")
+}
+
 /// `hoppy run` with `args` on its own DDS domain (the tests run in parallel, in one network
 /// namespace under `scripts/test`); bounded runs, so that nodes orphaned by a failed test end
 /// too.
@@ -131,8 +136,7 @@ fn realtime_keeps_the_default_policy_at_the_highest_nice_permitted_and_cpu_none_
 
 #[test]
 fn bad_cpu_or_policy_values_stop_the_node_naming_them() {
-    let ctrl =
-        std::path::Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_controller_node");
+    let ctrl = controller_exe();
     for (param, expect) in [
         ("cpu_affinity:=[4096]", "CPU 4096"),
         ("cpu_affinity:=[-1]", "CPU -1"),
@@ -180,8 +184,7 @@ fn refused_in_a_user_namespace(
     needed: libc::rlim_t,
     domain: u32,
 ) -> Option<String> {
-    let ctrl =
-        std::path::Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_controller_node");
+    let ctrl = controller_exe();
     let mut limit = libc::rlimit {
         rlim_cur: 0,
         rlim_max: 0,
@@ -209,8 +212,7 @@ fn refused_in_a_user_namespace(
 
 #[test]
 fn fifo_puts_every_thread_of_a_node_under_sched_fifo_or_says_what_would_allow_it() {
-    let ctrl =
-        std::path::Path::new(env!("CARGO_BIN_EXE_hoppy")).with_file_name("hoppy_controller_node");
+    let ctrl = controller_exe();
     let fifo = hoppy_ros::scheduling::Policy::Fifo(7);
     if hoppy_ros::scheduling::may_set_policy(fifo) {
         // The controller waits for joint states that never come: it blocks, never polls.

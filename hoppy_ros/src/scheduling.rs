@@ -140,42 +140,45 @@ impl std::str::FromStr for Policy {
 /// threads. A real-time policy the process may not take gives an error that says what would
 /// allow it.
 pub fn set_policy(policy: Policy) -> Result<usize> {
-    let (code, priority) = policy.linux();
-    let param = libc::sched_param {
-        sched_priority: priority,
-    };
     for_each_thread(
         &format!("setting the scheduling policy {policy:?}"),
-        |tid| {
-            // SAFETY: `param` lives for the call.
-            unsafe { libc::sched_setscheduler(tid, code, &param) }
-        },
+        policy_call(policy),
     )
-    .map_err(|e| match e {
-        RosError::Io { source, .. } if is_permission(&source) => io_err(
+    .map_err(|e| match (e, policy) {
+        (RosError::Io { source, .. }, Policy::Fifo(priority)) if is_permission(&source) => io_err(
             &format!(
                 "setting SCHED_FIFO priority {priority} needs root (CAP_SYS_NICE) or an \
-                 RLIMIT_RTPRIO of at least {priority} (ulimit -r, /etc/security/limits.conf)"
+                     RLIMIT_RTPRIO of at least {priority} (ulimit -r, \
+                     /etc/security/limits.conf)"
             ),
             source,
         ),
-        e => e,
+        (e, _) => e,
     })
 }
 
 /// Whether this process may put its threads under `policy` (tried on a scratch thread, which
 /// then ends; this process's own threads keep theirs).
 pub fn may_set_policy(policy: Policy) -> bool {
+    on_scratch_thread(move || policy_call(policy)(0) == 0)
+}
+
+/// `sched_setscheduler(tid, policy)` (tid 0: the calling thread).
+fn policy_call(policy: Policy) -> impl Fn(libc::pid_t) -> libc::c_int + Send {
     let (code, priority) = policy.linux();
-    std::thread::spawn(move || {
+    move |tid| {
         let param = libc::sched_param {
             sched_priority: priority,
         };
-        // SAFETY: `param` lives for the call; pid 0 is the calling thread.
-        unsafe { libc::sched_setscheduler(0, code, &param) == 0 }
-    })
-    .join()
-    .unwrap_or(false)
+        // SAFETY: `param` lives for the call.
+        unsafe { libc::sched_setscheduler(tid, code, &param) }
+    }
+}
+
+/// Runs `try_it` on a thread of its own, which then ends, so that what it changes of its
+/// thread's scheduling is not kept; false if it panicked.
+fn on_scratch_thread(try_it: impl FnOnce() -> bool + Send + 'static) -> bool {
+    std::thread::spawn(try_it).join().unwrap_or(false)
 }
 
 /// EPERM or EACCES: the call was refused for want of privilege.
@@ -190,33 +193,32 @@ pub const HIGHEST_PRIORITY_NICE: i32 = -20;
 /// started later inherit it); returns how many threads. Lowering it below the current value
 /// needs root or `RLIMIT_NICE`: the error then says so.
 pub fn set_nice(nice: i32) -> Result<usize> {
-    for_each_thread(&format!("setting the nice value {nice}"), |tid| {
-        // SAFETY: plain syscall; PRIO_PROCESS with a thread id sets that thread's value.
-        unsafe { libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, nice) }
-    })
-    .map_err(|e| match e {
-        // Say what would allow it, rather than a bare EPERM.
-        RosError::Io { source, .. } if is_permission(&source) => io_err(
-            &format!(
-                "setting the nice value {nice} needs root (CAP_SYS_NICE) or an \
+    for_each_thread(&format!("setting the nice value {nice}"), nice_call(nice)).map_err(|e| {
+        match e {
+            // Say what would allow it, rather than a bare EPERM.
+            RosError::Io { source, .. } if is_permission(&source) => io_err(
+                &format!(
+                    "setting the nice value {nice} needs root (CAP_SYS_NICE) or an \
                      RLIMIT_NICE of at least {} (ulimit -e, /etc/security/limits.conf)",
-                20 - nice
+                    20 - nice
+                ),
+                source,
             ),
-            source,
-        ),
-        e => e,
+            e => e,
+        }
     })
 }
 
 /// Whether this process may set `nice` on its threads (tried on a scratch thread, which then
 /// ends; this process's own threads keep theirs).
 pub fn may_set_nice(nice: i32) -> bool {
-    std::thread::spawn(move || {
-        // SAFETY: plain syscall; `who` 0 with PRIO_PROCESS is the calling thread on Linux.
-        unsafe { libc::setpriority(libc::PRIO_PROCESS, 0, nice) == 0 }
-    })
-    .join()
-    .unwrap_or(false)
+    on_scratch_thread(move || nice_call(nice)(0) == 0)
+}
+
+/// `setpriority` of thread `tid` (0: the calling thread; Linux's nice is per thread).
+fn nice_call(nice: i32) -> impl Fn(libc::pid_t) -> libc::c_int + Send {
+    // SAFETY: plain syscall; PRIO_PROCESS with a thread id sets that thread's value.
+    move |tid| unsafe { libc::setpriority(libc::PRIO_PROCESS, tid as libc::id_t, nice) }
 }
 
 /// The nice value of thread `tid` (0: the calling thread).
