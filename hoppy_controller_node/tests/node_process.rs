@@ -6,7 +6,7 @@
 //!
 //! Both participants are restricted to loopback (`ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`) on
 //! a domain of their own; run it inside the project's network namespace all the same:
-//! `scripts/netns cargo test --release -p hoppy_controller_node --test node_process`.
+//! `scripts/netns cargo test --profile test-release -p hoppy_controller_node --test node_process`.
 
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
