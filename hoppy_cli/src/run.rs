@@ -243,14 +243,31 @@ pub fn bin_dir() -> Result<PathBuf> {
 }
 
 fn executable(name: &str) -> Result<PathBuf> {
-    let p = bin_dir()?.join(name);
+    let dir = bin_dir()?;
+    let p = dir.join(name);
     if !p.is_file() {
         bail!(
-            "{} not found: build it with `cargo build --release --bins` (or set HOPPY_BIN_DIR)",
-            p.display()
+            "{} not found: build it with `{}` (or set HOPPY_BIN_DIR)",
+            p.display(),
+            build_command_for(&dir)
         );
     }
     Ok(p)
+}
+
+/// The cargo command that builds the binaries into `dir` when it is a cargo profile's
+/// directory (`target/debug`, `target/test-release`, ...: it has cargo's `.fingerprint`),
+/// else the release build's.
+fn build_command_for(dir: &Path) -> String {
+    let profile = dir
+        .file_name()
+        .and_then(|n| n.to_str())
+        .filter(|_| dir.join(".fingerprint").is_dir());
+    match profile {
+        Some("debug") => "cargo build --bins".to_string(),
+        Some(p) if p != "release" => format!("cargo build --profile {p} --bins"),
+        _ => "cargo build --release --bins".to_string(),
+    }
 }
 
 /// A child node whose output is prefixed or logged.
@@ -821,6 +838,28 @@ fn complete(table: &[HopRecord], hops: Option<u32>, status: Option<SimStatus>) -
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn the_missing_binary_error_names_the_build_of_its_profile() {
+        let root = hoppy_test_support::TempDir::new("run_build_command");
+        let target = root.path().join("target");
+        for profile in ["release", "debug", "test-release"] {
+            std::fs::create_dir_all(target.join(profile).join(".fingerprint")).unwrap();
+        }
+        let cmd = |d: &str| super::build_command_for(&target.join(d));
+        assert_eq!(cmd("release"), "cargo build --release --bins");
+        assert_eq!(cmd("debug"), "cargo build --bins");
+        assert_eq!(
+            cmd("test-release"),
+            "cargo build --profile test-release --bins"
+        );
+        // An install directory is not a profile's: the release build is what to make.
+        std::fs::create_dir_all(root.path().join("bin")).unwrap();
+        assert_eq!(
+            super::build_command_for(&root.path().join("bin")),
+            "cargo build --release --bins"
+        );
+    }
+
     use super::*;
 
     #[test]

@@ -517,6 +517,48 @@ fn the_exit_code_is_hoppys_and_commands_without_a_view_pass_through() {
     assert!(sb.leftovers().is_empty(), "{:?}", sb.leftovers());
 }
 
+/// `HOPPY_PROFILE` picks the build the wrapper runs (`target/<profile>/hoppy`, `debug` for
+/// `dev`); a name that is not a cargo profile name is refused before anything runs.
+#[test]
+fn the_wrapper_runs_the_build_of_hoppy_profile() {
+    use std::os::unix::fs::PermissionsExt;
+    let sb = Sandbox::new("profile");
+    // A stand-in build that says which it is, beside the real `target/release/hoppy`.
+    for dir in ["test-release", "debug"] {
+        let bin = sb.root.path().join("target").join(dir).join("hoppy");
+        std::fs::create_dir_all(bin.parent().unwrap()).unwrap();
+        std::fs::write(&bin, format!("#!/bin/sh\necho \"{dir} build: $*\"\n")).unwrap();
+        std::fs::set_permissions(&bin, std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
+    let run = |profile: Option<&str>| {
+        let mut c = sb.hoppy(&["--version"]);
+        c.env(IN_NETNS_VAR, "1"); // exec the build directly, no namespace of its own
+        match profile {
+            Some(p) => c.env("HOPPY_PROFILE", p),
+            None => c.env_remove("HOPPY_PROFILE"),
+        };
+        c.output().unwrap()
+    };
+    let stdout = |o: &std::process::Output| String::from_utf8_lossy(&o.stdout).trim().to_string();
+
+    let out = run(Some("test-release"));
+    assert!(out.status.success(), "{out:?}");
+    assert_eq!(stdout(&out), "test-release build: --version");
+    let out = run(Some("dev"));
+    assert_eq!(stdout(&out), "debug build: --version");
+    let out = run(None);
+    assert!(out.status.success(), "{out:?}");
+    assert!(stdout(&out).starts_with("hoppy "), "{out:?}");
+
+    for bad in ["../release", "a b", "release;true"] {
+        let out = run(Some(bad));
+        assert_eq!(out.status.code(), Some(2), "{bad}: {out:?}");
+        assert!(out.stdout.is_empty(), "{bad}: {out:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("is not a cargo profile name"), "{bad}: {err}");
+    }
+}
+
 /// `run --view` through the wrapper: simulator and controller in the nested namespace, the
 /// view on this loopback at the printed URL. Needs the node binaries next to `hoppy`
 /// (`cargo build --release --bins`), as the other closed-loop tests.
