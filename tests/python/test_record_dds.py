@@ -145,9 +145,19 @@ def test_recorded_loop_holds_every_step_and_the_printed_hop_table(tmp_path: Path
     assert steps[-1] * PERIOD_NS >= (last_liftoff - 0.002) * 1e9
     js = seen["/joint_states"][0]
     assert list(js.name) == ["boom_yaw_joint", "boom_pitch_joint", "hip_joint", "knee_joint"]
-    # Each step's command is recorded too (the controller answers with the step's stamp).
-    answered = {stamp_ns(m.header) // PERIOD_NS for m in seen["/motor_voltage"]}
-    assert set(steps[:-1]) <= answered | set(range(steps[0] + 50))
+    # Each step's command is recorded too (the controller answers with the step's stamp), from
+    # when the controller's writer has matched the recorder's reader on. That match is the two
+    # participants' own discovery, beside the loop's: nearly always before step 0, but once (a
+    # CI run of session 30, not again in 20 runs with or without load) none of the first 75+
+    # commands was recorded while /joint_states was from step 0. So: no gap after the first
+    # recorded command, which comes within the first half of the run.
+    answered = sorted({stamp_ns(m.header) // PERIOD_NS for m in seen["/motor_voltage"]})
+    assert answered, "no /motor_voltage recorded"
+    first = answered[0]
+    assert set(range(first, steps[-1])) <= set(answered), (first, steps[0], steps[-1])
+    assert first <= steps[0] + len(steps) // 2, (first, steps[0], steps[-1])
+    if first > steps[0] + 50:
+        print(f"the first recorded command is step {first}, the first joint state step {steps[0]}")
 
     assert_hop_table(table, seen)
 
