@@ -1,7 +1,9 @@
 //! Cost of the simulator: how wall time, right-hand-side evaluations and steps grow with the
 //! simulated time (5, 15, 50 hops) and the tolerance (rtol 1e-6 .. 1e-12), and the cost of the
 //! closed-loop stepping API at 1 kHz (hopping controller, and the engine alone replaying the
-//! same commands).
+//! same commands), and floors under it: 4, 2 and 1 bare evaluations of the dynamics per
+//! period from the same period starts, with nothing else (what any method of that many stages
+//! costs at least with today's model evaluation).
 //!
 //! ```text
 //! cargo run --release -p hoppy_sim_node --example cost_table            # the tables
@@ -10,6 +12,8 @@
 //! cargo run --release -p hoppy_sim_node --example cost_table -- once scenario
 //! cargo run --release -p hoppy_sim_node --example cost_table -- once closed
 //! cargo run --release -p hoppy_sim_node --example cost_table -- once replay
+//! # how far 4, 2 and 1 bare evaluations per period land from the engine's period end:
+//! cargo run --release -p hoppy_sim_node --example cost_table -- once floor-error
 //! # the hop table and final state at full precision (compare two builds):
 //! cargo run --release -p hoppy_sim_node --example cost_table -- once table
 //! ```
@@ -124,6 +128,89 @@ fn closed_loop(model: &Arc<HoppyModel>) -> (f64, u64, Stats, u32, Vec<Command>) 
     )
 }
 
+/// The state, phase and command at the start of every period of the replayed loop.
+fn period_starts(model: &Arc<HoppyModel>, cmds: &[Command]) -> Vec<(StateVector, Phase, Command)> {
+    let mut s = stepper(model);
+    let mut out = Vec::with_capacity(cmds.len());
+    for cmd in cmds {
+        out.push((s.state().y, s.state().phase, *cmd));
+        s.step(*cmd).expect("step");
+    }
+    out
+}
+
+/// A floor, not a simulator: `stages` bare evaluations of the dynamics per period from each
+/// recorded period start (one classical Runge-Kutta step for 4, the explicit midpoint rule
+/// for 2, explicit Euler for 1), with
+/// no error control, events, projection or observers. Any method of that many stages costs
+/// at least this with today's model evaluation. Returns the wall time.
+fn bare_stages(model: &HoppyModel, starts: &[(StateVector, Phase, Command)], stages: usize) -> f64 {
+    let params = SimParams::default();
+    let plant = hoppy_sim_node::Plant::new(model, &params);
+    let ext = nalgebra::Vector3::zeros();
+    let h = 1e-3;
+    let mut acc = StateVector::zeros();
+    let t = Instant::now();
+    for (y, phase, cmd) in starts {
+        let f = |y: &StateVector| plant.evaluate(y, phase, cmd, &ext).dy;
+        acc += std::hint::black_box(bare_step(f, y, h, stages));
+    }
+    let wall = t.elapsed().as_secs_f64();
+    std::hint::black_box(acc);
+    wall
+}
+
+/// One step of `h` with `stages` evaluations: classical RK4 for 4, the explicit midpoint rule
+/// for 2, explicit Euler for 1.
+fn bare_step(
+    f: impl Fn(&StateVector) -> StateVector,
+    y: &StateVector,
+    h: f64,
+    stages: usize,
+) -> StateVector {
+    match stages {
+        4 => {
+            let k1 = f(y);
+            let k2 = f(&(y + k1 * (h / 2.0)));
+            let k3 = f(&(y + k2 * (h / 2.0)));
+            let k4 = f(&(y + k3 * h));
+            y + (k1 + (k2 + k3) * 2.0 + k4) * (h / 6.0)
+        }
+        2 => y + f(&(y + f(y) * (h / 2.0))) * h,
+        _ => y + f(y) * h,
+    }
+}
+
+/// How far the bare steps land from the engine's own period end (rtol 1e-8), over the
+/// periods without an event: the median and largest error of the joint angles (rad) and
+/// rates (rad/s).
+fn bare_errors(
+    model: &HoppyModel,
+    starts: &[(StateVector, Phase, Command)],
+    stages: usize,
+) -> [f64; 4] {
+    let params = SimParams::default();
+    let plant = hoppy_sim_node::Plant::new(model, &params);
+    let ext = nalgebra::Vector3::zeros();
+    let (mut eq, mut edq) = (Vec::new(), Vec::new());
+    for w in starts.windows(2) {
+        let ((y, phase, cmd), (y_end, phase_end, _)) = (&w[0], &w[1]);
+        if phase != phase_end {
+            continue;
+        }
+        let f = |y: &StateVector| plant.evaluate(y, phase, cmd, &ext).dy;
+        let d = bare_step(f, y, 1e-3, stages) - y_end;
+        eq.push(d.fixed_rows::<4>(0).amax());
+        edq.push(d.fixed_rows::<4>(4).amax());
+    }
+    let stat = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        (v[v.len() / 2], v[v.len() - 1])
+    };
+    let ((mq, xq), (mdq, xdq)) = (stat(&mut eq), stat(&mut edq));
+    [mq, xq, mdq, xdq]
+}
+
 /// The engine alone: the stepper replaying recorded commands (same trajectory, no controller).
 fn replay(model: &Arc<HoppyModel>, cmds: &[Command]) -> (f64, Stats, u32) {
     let mut s = stepper(model);
@@ -160,6 +247,14 @@ fn main() {
                 let (_, _, _, _, cmds) = closed_loop(&model);
                 let (wall, stats, hops) = replay(&model, &cmds);
                 println!("replay: {hops} hops, {wall:.4} s, {stats:?}");
+            }
+            Some("floor-error") => {
+                let (_, _, _, _, cmds) = closed_loop(&model);
+                let starts = period_starts(&model, &cmds);
+                for stages in [4, 2, 1] {
+                    let [mq, xq, mdq, xdq] = bare_errors(&model, &starts, stages);
+                    println!("{stages} evaluations: q error median {mq:.1e} max {xq:.1e} rad, dq error median {mdq:.1e} max {xdq:.1e} rad/s");
+                }
             }
             Some("table") => {
                 // The hop table at full precision (to compare two builds' results).
@@ -249,4 +344,24 @@ fn main() {
         (wall, (stats, hops))
     });
     row("engine alone (replayed commands)", wall, stats, hops);
+    // The floors: what a fixed number of bare evaluations per period costs along the same
+    // trajectory (2000x real time is 500 ns per period).
+    let starts = period_starts(&model, &cmds);
+    for (stages, name) in [
+        (
+            4,
+            "floor: 4 bare evaluations (one RK4 step, no error control, events or projection)",
+        ),
+        (2, "floor: 2 bare evaluations (explicit midpoint rule)"),
+        (1, "floor: 1 bare evaluation (explicit Euler)"),
+    ] {
+        let (wall, ()) = best(n, || (bare_stages(&model, &starts, stages), ()));
+        let p = starts.len() as f64;
+        println!(
+            "| {name} | {:.2} | {:.0} | {:.0} | {stages} | 1 | - |",
+            wall * 1e3,
+            wall * 1e9 / p,
+            p * 1e-3 / wall,
+        );
+    }
 }
