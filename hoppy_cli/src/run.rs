@@ -838,6 +838,8 @@ fn complete(table: &[HopRecord], hops: Option<u32>, status: Option<SimStatus>) -
 
 #[cfg(test)]
 mod tests {
+    use super::*;
+
     #[test]
     fn the_missing_binary_error_names_the_build_of_its_profile() {
         let root = hoppy_test_support::TempDir::new("run_build_command");
@@ -845,7 +847,7 @@ mod tests {
         for profile in ["release", "debug", "test-release"] {
             std::fs::create_dir_all(target.join(profile).join(".fingerprint")).unwrap();
         }
-        let cmd = |d: &str| super::build_command_for(&target.join(d));
+        let cmd = |d: &str| build_command_for(&target.join(d));
         assert_eq!(cmd("release"), "cargo build --release --bins");
         assert_eq!(cmd("debug"), "cargo build --bins");
         assert_eq!(
@@ -855,12 +857,10 @@ mod tests {
         // An install directory is not a profile's: the release build is what to make.
         std::fs::create_dir_all(root.path().join("bin")).unwrap();
         assert_eq!(
-            super::build_command_for(&root.path().join("bin")),
+            build_command_for(&root.path().join("bin")),
             "cargo build --release --bins"
         );
     }
-
-    use super::*;
 
     #[test]
     fn a_hop_without_a_cycle_speed_does_not_void_the_distance() {
