@@ -140,10 +140,9 @@ fn period_starts(model: &Arc<HoppyModel>, cmds: &[Command]) -> Vec<(StateVector,
 }
 
 /// A floor, not a simulator: `stages` bare evaluations of the dynamics per period from each
-/// recorded period start (one classical Runge-Kutta step for 4, the explicit midpoint rule
-/// for 2, explicit Euler for 1), with
-/// no error control, events, projection or observers. Any method of that many stages costs
-/// at least this with today's model evaluation. Returns the wall time.
+/// recorded period start, combined by [`bare_step`], with no error control, events,
+/// projection or observers. Any method of that many stages costs at least this with today's
+/// model evaluation. Returns the wall time.
 fn bare_stages(model: &HoppyModel, starts: &[(StateVector, Phase, Command)], stages: usize) -> f64 {
     let params = SimParams::default();
     let plant = hoppy_sim_node::Plant::new(model, &params);
