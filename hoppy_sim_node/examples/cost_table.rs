@@ -30,12 +30,17 @@ use hoppy_sim_node::integrator::{Stats, Tolerances};
 use hoppy_sim_node::run::run_scenario;
 use hoppy_sim_node::state::StateVector;
 use hoppy_sim_node::{
-    Command, Engine, Measurement, Phase, Scenario, SensorModel, SensorParams, SimParams, Stepper,
-    StopCondition,
+    Command, Engine, Measurement, Phase, Plant, Scenario, SensorModel, SensorParams, SimParams,
+    Stepper, StopCondition,
 };
+use nalgebra::Vector3;
 
 /// Simulated seconds of the closed-loop measurement.
 const CLOSED_LOOP_SECONDS: f64 = 5.0;
+
+/// The control period of the closed loop (1 kHz), in nanoseconds and seconds.
+const PERIOD_NS: u64 = 1_000_000;
+const PERIOD_S: f64 = PERIOD_NS as f64 / 1e9;
 
 fn reference_law(
     model: Arc<HoppyModel>,
@@ -86,8 +91,8 @@ fn stepper(model: &Arc<HoppyModel>) -> Stepper {
     };
     let engine = Engine::new(model.clone(), SimParams::default(), scenario).expect("engine");
     let sensors =
-        SensorModel::new(model, SensorParams::default(), 1e-3).expect("sensor parameters");
-    Stepper::new(engine, sensors, 1_000_000).expect("stepper")
+        SensorModel::new(model, SensorParams::default(), PERIOD_S).expect("sensor parameters");
+    Stepper::new(engine, sensors, PERIOD_NS).expect("stepper")
 }
 
 fn input(m: &Measurement) -> ControllerInput {
@@ -128,8 +133,11 @@ fn closed_loop(model: &Arc<HoppyModel>) -> (f64, u64, Stats, u32, Vec<Command>) 
     )
 }
 
-/// The state, phase and command at the start of every period of the replayed loop.
-fn period_starts(model: &Arc<HoppyModel>, cmds: &[Command]) -> Vec<(StateVector, Phase, Command)> {
+/// The state, phase and held command at the start of a control period.
+type PeriodStart = (StateVector, Phase, Command);
+
+/// The start of every period of the replayed loop.
+fn period_starts(model: &Arc<HoppyModel>, cmds: &[Command]) -> Vec<PeriodStart> {
     let mut s = stepper(model);
     let mut out = Vec::with_capacity(cmds.len());
     for cmd in cmds {
@@ -143,20 +151,29 @@ fn period_starts(model: &Arc<HoppyModel>, cmds: &[Command]) -> Vec<(StateVector,
 /// recorded period start, combined by [`bare_step`], with no error control, events,
 /// projection or observers. Any method of that many stages costs at least this with today's
 /// model evaluation. Returns the wall time.
-fn bare_stages(model: &HoppyModel, starts: &[(StateVector, Phase, Command)], stages: usize) -> f64 {
+fn bare_stages(model: &HoppyModel, starts: &[PeriodStart], stages: usize) -> f64 {
     let params = SimParams::default();
-    let plant = hoppy_sim_node::Plant::new(model, &params);
-    let ext = nalgebra::Vector3::zeros();
-    let h = 1e-3;
+    let plant = Plant::new(model, &params);
     let mut acc = StateVector::zeros();
     let t = Instant::now();
-    for (y, phase, cmd) in starts {
-        let f = |y: &StateVector| plant.evaluate(y, phase, cmd, &ext).dy;
-        acc += std::hint::black_box(bare_step(f, y, h, stages));
+    for start in starts {
+        acc += std::hint::black_box(bare_period(&plant, start, stages));
     }
     let wall = t.elapsed().as_secs_f64();
     std::hint::black_box(acc);
     wall
+}
+
+/// The state at the end of one period from `start`, by [`bare_step`] over the dynamics under
+/// the start's phase and held command.
+fn bare_period(plant: &Plant, (y, phase, cmd): &PeriodStart, stages: usize) -> StateVector {
+    let ext = Vector3::zeros();
+    bare_step(
+        |y| plant.evaluate(y, phase, cmd, &ext).dy,
+        y,
+        PERIOD_S,
+        stages,
+    )
 }
 
 /// One step of `h` with `stages` evaluations: classical RK4 for 4, the explicit midpoint rule
@@ -183,22 +200,16 @@ fn bare_step(
 /// How far the bare steps land from the engine's own period end (rtol 1e-8), over the
 /// periods without an event: the median and largest error of the joint angles (rad) and
 /// rates (rad/s).
-fn bare_errors(
-    model: &HoppyModel,
-    starts: &[(StateVector, Phase, Command)],
-    stages: usize,
-) -> [f64; 4] {
+fn bare_errors(model: &HoppyModel, starts: &[PeriodStart], stages: usize) -> [f64; 4] {
     let params = SimParams::default();
-    let plant = hoppy_sim_node::Plant::new(model, &params);
-    let ext = nalgebra::Vector3::zeros();
+    let plant = Plant::new(model, &params);
     let (mut eq, mut edq) = (Vec::new(), Vec::new());
     for w in starts.windows(2) {
-        let ((y, phase, cmd), (y_end, phase_end, _)) = (&w[0], &w[1]);
-        if phase != phase_end {
+        let (start, (y_end, phase_end, _)) = (&w[0], &w[1]);
+        if start.1 != *phase_end {
             continue;
         }
-        let f = |y: &StateVector| plant.evaluate(y, phase, cmd, &ext).dy;
-        let d = bare_step(f, y, 1e-3, stages) - y_end;
+        let d = bare_period(&plant, start, stages) - y_end;
         eq.push(d.fixed_rows::<4>(0).amax());
         edq.push(d.fixed_rows::<4>(4).amax());
     }
@@ -332,7 +343,7 @@ fn main() {
             "| {name} | {:.2} | {:.0} | {:.0} | {:.2} | {:.2} | {hops} |",
             wall * 1e3,
             wall * 1e9 / p,
-            p * 1e-3 / wall,
+            p * PERIOD_S / wall,
             stats.rhs_evals as f64 / p,
             (stats.accepted + stats.rejected) as f64 / p,
         );
@@ -360,7 +371,7 @@ fn main() {
             "| {name} | {:.2} | {:.0} | {:.0} | {stages} | 1 | - |",
             wall * 1e3,
             wall * 1e9 / p,
-            p * 1e-3 / wall,
+            p * PERIOD_S / wall,
         );
     }
 }
