@@ -32,9 +32,9 @@ print(flags, interfaces, s.recv(8).decode())
 """
 
 
-def run_netns(path_dirs):
+def run_netns(path_dir):
     env = {k: v for k, v in os.environ.items() if k != "HOPPY_IN_NETNS"}
-    env["PATH"] = os.pathsep.join(str(d) for d in path_dirs)
+    env["PATH"] = str(path_dir)
     return subprocess.run(
         [str(NETNS), sys.executable, "-c", PROBE],
         env=env,
@@ -68,18 +68,18 @@ def check_loopback_only(result):
 def test_without_ip_lo_comes_up_through_python(tmp_path):
     d = tools_dir(tmp_path, ["bash", "unshare", "id", "true"])
     assert not (d / "ip").exists()
-    check_loopback_only(run_netns([d]))
+    check_loopback_only(run_netns(d))
 
 
 @pytest.mark.skipif(shutil.which("ip") is None, reason="iproute2 not installed")
 def test_with_ip_lo_comes_up_the_same(tmp_path):
     d = tools_dir(tmp_path, ["bash", "unshare", "id", "true", "ip"])
-    check_loopback_only(run_netns([d]))
+    check_loopback_only(run_netns(d))
 
 
 def test_neither_ip_nor_python_is_a_clear_failure(tmp_path):
     d = tools_dir(tmp_path, ["bash", "unshare", "id", "true"])
     (d / "python3").unlink()
-    r = run_netns([d])
+    r = run_netns(d)
     assert r.returncode != 0
     assert "python3" in r.stderr
